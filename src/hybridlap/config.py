@@ -1,0 +1,91 @@
+"""Reading validated TOML parameter files and built-in presets.
+
+Every parameter file (car, and later KERS layout and rules) is a TOML file
+validated into a pydantic model that forbids unknown keys. Problems are raised
+as one-line errors ``<file>: <field>: <value>: <problem>`` (see
+:mod:`hybridlap.exceptions`).
+"""
+
+from __future__ import annotations
+
+import tomllib
+from importlib import resources
+from pathlib import Path
+from typing import Any, TypeVar
+
+from pydantic import BaseModel, ConfigDict, ValidationError
+
+from .exceptions import HybridlapInputError, input_error
+
+ModelT = TypeVar("ModelT", bound=BaseModel)
+
+
+class StrictModel(BaseModel):
+    """Base of every parameter model: unknown keys are errors, values are frozen."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+def read_toml(path: Path | Any, source: str, error_cls: type[HybridlapInputError]) -> dict:
+    """Parse a TOML file (a path or an importlib resource) into a dict.
+
+    Raises
+    ------
+    HybridlapInputError
+        ``error_cls`` with a one-line message when the file is missing,
+        unreadable or not valid TOML.
+    """
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise input_error(error_cls, source, "file", str(path), f"cannot be read ({exc.__class__.__name__})") from None
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise input_error(error_cls, source, "syntax", str(exc), "is not valid TOML") from None
+
+
+def validate(model_cls: type[ModelT], data: dict, source: str,
+             error_cls: type[HybridlapInputError]) -> ModelT:
+    """Validate ``data`` into ``model_cls``, turning the first problem into a one-line error."""
+    try:
+        return model_cls.model_validate(data)
+    except ValidationError as exc:
+        err = exc.errors(include_url=False)[0]
+        field = ".".join(str(part) for part in err["loc"]) or "(top level)"
+        value = err.get("input", "")
+        if err["type"] == "missing":
+            value = "(missing)"
+        problem = err["msg"]
+        if err["type"] == "extra_forbidden":
+            problem = "unknown key"
+        raise input_error(error_cls, source, field, value, problem) from None
+
+
+def preset_names(package: str, suffix: str = ".toml") -> list[str]:
+    """Names of the built-in presets shipped in ``package`` (files ``<name><suffix>``)."""
+    root = resources.files(package)
+    return sorted(p.name[: -len(suffix)] for p in root.iterdir() if p.name.endswith(suffix))
+
+
+def locate(name_or_path: str | Path, package: str, kind: str,
+           error_cls: type[HybridlapInputError], suffix: str = ".toml") -> tuple[Any, str]:
+    """Find a built-in preset by name, or a file by path.
+
+    Returns
+    -------
+    (resource, source)
+        Something with ``read_text`` and the label used in error messages.
+    """
+    text = str(name_or_path)
+    names = preset_names(package, suffix)
+    if text in names:
+        return resources.files(package) / f"{text}{suffix}", f"builtin:{text}"
+    path = Path(text)
+    if path.suffix.lower() == suffix and path.is_file():
+        return path, str(path)
+    if path.suffix:
+        problem = "no such file" if not path.exists() else f"is not a {suffix} file"
+        raise input_error(error_cls, text, kind, text, problem)
+    raise input_error(error_cls, f"option --{kind}", kind, text,
+                      f"unknown {kind}; built-in: {', '.join(names)}")

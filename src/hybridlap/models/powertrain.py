@@ -1,0 +1,192 @@
+"""Powertrain: engine maps, gearbox, tractive force and the equivalent mass."""
+
+from __future__ import annotations
+
+from numba import njit
+
+from .interp import interp_uniform, interp_uniform_2d
+
+
+@njit(cache=True, inline="always")
+def engine_speed(speed, total_ratio, wheel_radius):
+    """Engine speed with the clutch closed, ω_e = v τ / R.
+
+    Parameters
+    ----------
+    speed : float
+        Vehicle speed [m/s].
+    total_ratio : float
+        Gear ratio times final drive τ [-].
+    wheel_radius : float
+        Rolling radius R [m].
+
+    Returns
+    -------
+    float
+        ω_e [rad/s].
+    """
+    return speed * total_ratio / wheel_radius
+
+
+@njit(cache=True, inline="always")
+def full_load_torque(omega, omega0, domega, torque_table):
+    """Full-load engine torque from its map [N·m] at engine speed ``omega`` [rad/s].
+
+    ``torque_table`` is sampled at ``omega0 + k*domega`` [rad/s].
+    """
+    return interp_uniform(omega, omega0, domega, torque_table)
+
+
+@njit(cache=True, inline="always")
+def tractive_force(engine_torque, total_ratio, efficiency, wheel_radius):
+    """Force at the driven wheels from an engine torque, F = T τ η / R.
+
+    Parameters
+    ----------
+    engine_torque : float
+        [N·m].
+    total_ratio : float
+        τ [-].
+    efficiency : float
+        Driveline efficiency η [-].
+    wheel_radius : float
+        R [m].
+
+    Returns
+    -------
+    float
+        [N].
+    """
+    return engine_torque * total_ratio * efficiency / wheel_radius
+
+
+@njit(cache=True, inline="always")
+def fuel_mass_flow(omega, torque, omega0, domega, torque0, dtorque, flow_table):
+    """Fuel mass flow from the engine's map [kg/s].
+
+    Parameters
+    ----------
+    omega : float
+        Engine speed [rad/s].
+    torque : float
+        Brake torque [N·m]; values ≤ 0 read the overrun column (torque 0).
+    omega0, domega, torque0, dtorque : float
+        Grids of ``flow_table`` [rad/s, N·m].
+    flow_table : ndarray, shape (n_speed, n_torque)
+        Fuel mass flow [kg/s].
+    """
+    t = torque if torque > 0.0 else 0.0
+    return interp_uniform_2d(omega, t, omega0, domega, torque0, dtorque, flow_table)
+
+
+@njit(cache=True, inline="always")
+def equivalent_mass(mass, wheel_inertia, driveline_inertia, engine_inertia,
+                    final_ratio, total_ratio, wheel_radius):
+    """Equivalent mass of car and rotating driveline, Eq. (6) in SAE 2008-01-2964.
+
+    m_eq = m + Σ J_i τ_i² / R², with the wheels at τ = 1, the gearbox output and
+    differential at the final-drive ratio and the engine side at the total ratio.
+
+    Parameters
+    ----------
+    mass : float
+        Vehicle mass [kg].
+    wheel_inertia : float
+        All four wheels with tyres and brake discs [kg·m²].
+    driveline_inertia : float
+        Parts turning at final-drive input speed [kg·m²].
+    engine_inertia : float
+        Parts turning at engine speed: crank, clutch, gearbox input [kg·m²].
+    final_ratio, total_ratio : float
+        τ_f and τ_g τ_f [-].
+    wheel_radius : float
+        R [m].
+
+    Returns
+    -------
+    float
+        m_eq [kg].
+    """
+    r2 = wheel_radius * wheel_radius
+    return mass + (wheel_inertia + driveline_inertia * final_ratio * final_ratio
+                   + engine_inertia * total_ratio * total_ratio) / r2
+
+
+@njit(cache=True, inline="always")
+def clutch_engine_speed(speed, total_ratio, wheel_radius, launch_speed, first_gear):
+    """Engine speed, allowing the clutch to slip in first gear below launch speed.
+
+    Parameters
+    ----------
+    speed, total_ratio, wheel_radius : float
+        As in :func:`engine_speed`.
+    launch_speed : float
+        Engine speed held by a slipping clutch at launch [rad/s].
+    first_gear : bool
+        Whether the gear is first (the only one that slips).
+
+    Returns
+    -------
+    float
+        [rad/s].
+    """
+    w = speed * total_ratio / wheel_radius
+    if first_gear and w < launch_speed:
+        return launch_speed
+    return w
+
+
+@njit(cache=True, inline="always")
+def best_gear(speed, total_ratios, wheel_radius, rev_limit, launch_speed,
+              efficiency, omega0, domega, torque_table):
+    """Gear that gives the largest full-load tractive force at this speed.
+
+    The paper starts every traction zone in this gear. Gears that would
+    over-rev are excluded; first gear may slip its clutch.
+
+    Returns
+    -------
+    int
+        Gear index (0 = first).
+    """
+    best = 0
+    best_force = -1.0
+    for g in range(total_ratios.shape[0]):
+        w = clutch_engine_speed(speed, total_ratios[g], wheel_radius, launch_speed, g == 0)
+        if w > rev_limit:
+            continue
+        f = tractive_force(full_load_torque(w, omega0, domega, torque_table),
+                           total_ratios[g], efficiency, wheel_radius)
+        if f > best_force:
+            best_force = f
+            best = g
+    if best_force < 0.0:
+        return total_ratios.shape[0] - 1
+    return best
+
+
+@njit(cache=True, inline="always")
+def braking_gear(speed, total_ratios, wheel_radius, downshift_speed):
+    """Gear while braking: the highest gear that keeps the engine above the
+    downshift threshold, so the driver shifts down as the revs fall.
+
+    Parameters
+    ----------
+    speed : float
+        [m/s].
+    total_ratios : ndarray
+        τ per gear [-].
+    wheel_radius : float
+        [m].
+    downshift_speed : float
+        Downshift engine-speed threshold [rad/s].
+
+    Returns
+    -------
+    int
+        Gear index (0 = first).
+    """
+    for g in range(total_ratios.shape[0] - 1, -1, -1):
+        if speed * total_ratios[g] / wheel_radius >= downshift_speed:
+            return g
+    return 0

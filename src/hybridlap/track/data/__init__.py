@@ -1,0 +1,1 @@
+"""Built-in TOML tracks shipped with hybridlap (one ``<name>.toml`` per track)."""

@@ -1,0 +1,285 @@
+"""The car: typed, validated parameter models read from TOML.
+
+A car file has the sections ``[mass]``, ``[geometry]``, ``[aero]``, ``[tyre]``,
+``[inertia]``, ``[engine]``, ``[engine.fuel_map]``, ``[gearbox]`` and
+``[brakes]``. Keys carry their unit as a suffix (``_kg``, ``_m``, ``_kmh``,
+``_rpm``, ``_nm``...); the loader converts them to SI. See
+``src/hybridlap/vehicle/presets/f1-2009.toml`` for a complete, commented file.
+"""
+
+from __future__ import annotations
+
+import math
+from functools import cached_property
+from pathlib import Path
+
+import numpy as np
+from pydantic import Field, field_validator, model_validator
+
+from ..config import StrictModel, locate, preset_names, read_toml, validate
+from ..exceptions import VehicleError
+
+RPM = 2.0 * math.pi / 60.0
+"""One revolution per minute in rad/s."""
+KMH = 1.0 / 3.6
+"""One km/h in m/s."""
+
+Positive = Field(gt=0.0)
+Fraction = Field(gt=0.0, lt=1.0)
+
+
+def _increasing(name: str, values: list[float]) -> list[float]:
+    if any(b <= a for a, b in zip(values, values[1:])):
+        raise ValueError(f"{name} must be strictly increasing")
+    return values
+
+
+class Mass(StrictModel):
+    """Masses [kg]."""
+
+    car_with_driver_kg: float = Positive
+    fuel_kg: float = Field(ge=0.0)
+    fuel_tank_kg: float = Positive
+
+    @model_validator(mode="after")
+    def _fuel_fits(self) -> "Mass":
+        if self.fuel_kg > self.fuel_tank_kg:
+            raise ValueError("fuel_kg is larger than fuel_tank_kg")
+        return self
+
+
+class Geometry(StrictModel):
+    """Wheelbase, centre of gravity and wheels."""
+
+    wheelbase_m: float = Positive
+    cg_height_m: float = Positive
+    front_weight_fraction: float = Fraction
+    wheel_radius_m: float = Positive
+
+
+class Aero(StrictModel):
+    """Aerodynamic data against speed; a single point means constant coefficients."""
+
+    air_density_kgm3: float = Positive
+    front_balance: float = Fraction
+    speed_kmh: list[float] = Field(min_length=1)
+    lift_area_m2: list[float] = Field(min_length=1)
+    drag_area_m2: list[float] = Field(min_length=1)
+
+    @field_validator("speed_kmh")
+    @classmethod
+    def _speed(cls, v: list[float]) -> list[float]:
+        if any(x < 0 for x in v):
+            raise ValueError("speeds must be >= 0")
+        return _increasing("speed_kmh", v)
+
+    @field_validator("drag_area_m2")
+    @classmethod
+    def _drag(cls, v: list[float]) -> list[float]:
+        if any(x <= 0 for x in v):
+            raise ValueError("drag areas must be > 0")
+        return v
+
+    @model_validator(mode="after")
+    def _lengths(self) -> "Aero":
+        n = len(self.speed_kmh)
+        if len(self.lift_area_m2) != n or len(self.drag_area_m2) != n:
+            raise ValueError("speed_kmh, lift_area_m2 and drag_area_m2 must have the same length")
+        return self
+
+
+class Tyre(StrictModel):
+    """Friction ellipse, load sensitivity and rolling resistance (Eq. 2)."""
+
+    mu_lateral: float = Positive
+    mu_traction: float = Positive
+    mu_braking: float = Positive
+    load_sensitivity: float = Field(gt=-1.0, le=0.5)
+    nominal_load_n: float = Positive
+    rolling_f0: float = Field(ge=0.0, lt=0.2)
+    rolling_k_s2m2: float = Field(ge=0.0, lt=1e-3)
+
+
+class Inertia(StrictModel):
+    """Rotating inertias for the equivalent mass of Eq. (6) [kg·m²]."""
+
+    wheels_kgm2: float = Field(ge=0.0)
+    driveline_kgm2: float = Field(ge=0.0)
+    engine_kgm2: float = Field(ge=0.0)
+
+
+class FuelMap(StrictModel):
+    """Brake specific fuel consumption against engine speed and torque."""
+
+    speed_rpm: list[float] = Field(min_length=2)
+    torque_nm: list[float] = Field(min_length=2)
+    bsfc_gkwh: list[list[float]]
+    overrun_fuel_flow_gs: float = Field(ge=0.0)
+
+    @field_validator("speed_rpm", "torque_nm")
+    @classmethod
+    def _grid(cls, v: list[float], info) -> list[float]:
+        if any(x <= 0 for x in v):
+            raise ValueError(f"{info.field_name} values must be > 0")
+        return _increasing(info.field_name, v)
+
+    @model_validator(mode="after")
+    def _shape(self) -> "FuelMap":
+        if len(self.bsfc_gkwh) != len(self.speed_rpm) or any(
+                len(row) != len(self.torque_nm) for row in self.bsfc_gkwh):
+            raise ValueError("bsfc_gkwh must have one row per speed_rpm and one column per torque_nm")
+        if any(x <= 0 for row in self.bsfc_gkwh for x in row):
+            raise ValueError("bsfc_gkwh values must be > 0")
+        return self
+
+
+class Engine(StrictModel):
+    """Map-based engine: full-load and engine-braking torque, fuel map, limits."""
+
+    rev_limit_rpm: float = Positive
+    launch_rpm: float = Positive
+    speed_rpm: list[float] = Field(min_length=2)
+    full_load_torque_nm: list[float] = Field(min_length=2)
+    braking_torque_nm: list[float] = Field(min_length=2)
+    fuel_map: FuelMap
+
+    @field_validator("speed_rpm")
+    @classmethod
+    def _speed(cls, v: list[float]) -> list[float]:
+        if v[0] < 0:
+            raise ValueError("speeds must be >= 0")
+        return _increasing("speed_rpm", v)
+
+    @field_validator("full_load_torque_nm", "braking_torque_nm")
+    @classmethod
+    def _torque(cls, v: list[float], info) -> list[float]:
+        if any(x < 0 for x in v):
+            raise ValueError(f"{info.field_name} values must be >= 0 (braking torque as a magnitude)")
+        return v
+
+    @model_validator(mode="after")
+    def _consistent(self) -> "Engine":
+        n = len(self.speed_rpm)
+        if len(self.full_load_torque_nm) != n or len(self.braking_torque_nm) != n:
+            raise ValueError("speed_rpm, full_load_torque_nm and braking_torque_nm must have the same length")
+        if self.speed_rpm[-1] < self.rev_limit_rpm:
+            raise ValueError("the torque map must reach rev_limit_rpm")
+        if self.launch_rpm >= self.rev_limit_rpm:
+            raise ValueError("launch_rpm must be below rev_limit_rpm")
+        return self
+
+
+class Gearbox(StrictModel):
+    """Gear ratios, final drive, efficiency, shift lag and shift thresholds."""
+
+    ratios: list[float] = Field(min_length=1)
+    final_drive: float = Positive
+    efficiency: float = Field(gt=0.0, le=1.0)
+    shift_time_s: float = Field(ge=0.0, lt=1.0)
+    upshift_rpm: float = Positive
+    downshift_rpm: float = Positive
+
+    @field_validator("ratios")
+    @classmethod
+    def _ratios(cls, v: list[float]) -> list[float]:
+        if any(x <= 0 for x in v):
+            raise ValueError("gear ratios must be > 0")
+        if any(b >= a for a, b in zip(v, v[1:])):
+            raise ValueError("gear ratios must be strictly decreasing from first gear")
+        return v
+
+    @model_validator(mode="after")
+    def _thresholds(self) -> "Gearbox":
+        if self.downshift_rpm >= self.upshift_rpm:
+            raise ValueError("downshift_rpm must be below upshift_rpm")
+        worst = max((b / a for a, b in zip(self.ratios, self.ratios[1:])), default=0.0)
+        if len(self.ratios) > 1 and self.downshift_rpm * (1.0 / worst) >= self.upshift_rpm:
+            raise ValueError("downshift_rpm is so high that a downshift would reach upshift_rpm")
+        return self
+
+
+class Brakes(StrictModel):
+    """Brake system data for the braking-system model (KERS issue)."""
+
+    balance_front: float = Fraction
+    max_torque_front_nm: float = Positive
+    max_torque_rear_nm: float = Positive
+    disc_effective_radius_front_m: float = Positive
+    disc_effective_radius_rear_m: float = Positive
+    pad_friction: float = Positive
+    piston_area_front_m2: float = Positive
+    piston_area_rear_m2: float = Positive
+
+
+class Car(StrictModel):
+    """A complete car, in the units of its file. Use the ``*_si`` helpers for SI."""
+
+    name: str
+    description: str = ""
+    mass: Mass
+    geometry: Geometry
+    aero: Aero
+    tyre: Tyre
+    inertia: Inertia
+    engine: Engine
+    gearbox: Gearbox
+    brakes: Brakes
+    source: str = Field(default="", exclude=True)
+
+    @model_validator(mode="after")
+    def _limits_fit(self) -> "Car":
+        if self.gearbox.upshift_rpm > self.engine.rev_limit_rpm:
+            raise ValueError("gearbox.upshift_rpm is above engine.rev_limit_rpm")
+        return self
+
+    # ---- derived quantities, SI ----
+    @property
+    def total_mass(self) -> float:
+        """Mass with driver and fuel [kg]."""
+        return self.mass.car_with_driver_kg + self.mass.fuel_kg
+
+    @cached_property
+    def total_ratios(self) -> np.ndarray:
+        """Overall ratio (gear × final drive) per gear [-]."""
+        return np.asarray(self.gearbox.ratios, dtype=float) * self.gearbox.final_drive
+
+    def top_speed_at_rev_limit(self) -> float:
+        """Speed at the rev limit in top gear [m/s]."""
+        return self.engine.rev_limit_rpm * RPM * self.geometry.wheel_radius_m / self.total_ratios[-1]
+
+    def with_changes(self, **sections: dict) -> "Car":
+        """A copy with some fields replaced, validated again.
+
+        Example: ``car.with_changes(tyre={"mu_lateral": 1.8}, mass={"fuel_kg": 50})``.
+        """
+        data = self.model_dump()
+        for section, values in sections.items():
+            if isinstance(values, dict):
+                data[section] = {**data[section], **values}
+            else:
+                data[section] = values
+        return validate(Car, data, self.source or self.name, VehicleError).model_copy(
+            update={"source": self.source})
+
+
+PRESETS = "hybridlap.vehicle.presets"
+
+
+def list_cars() -> list[str]:
+    """Names of the built-in cars."""
+    return preset_names(PRESETS)
+
+
+def load_car(name_or_path: str | Path) -> Car:
+    """Load a built-in car by name or a car TOML file by path.
+
+    Raises
+    ------
+    VehicleError
+        One line naming the file, the field and the value, for any problem.
+    """
+    resource, source = locate(name_or_path, PRESETS, "car", VehicleError)
+    data = read_toml(resource, source, VehicleError)
+    data.setdefault("name", Path(str(name_or_path)).stem)
+    car = validate(Car, data, source, VehicleError)
+    return car.model_copy(update={"source": source})

@@ -1,0 +1,142 @@
+"""Convert a validated :class:`~hybridlap.vehicle.model.Car` into the kernel's plain arrays.
+
+Tables are resampled onto uniform grids in SI units so that every lookup in the
+kernel is O(1).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.interpolate import RegularGridInterpolator
+
+from ..solver import layout as L
+from .model import KMH, RPM, Car
+
+AERO_DV = 0.25
+"""Aero table grid spacing [m/s]."""
+ENGINE_DRPM = 25.0
+"""Torque table grid spacing [rpm]."""
+FUEL_DRPM = 100.0
+"""Fuel map speed grid spacing [rpm]."""
+FUEL_DT = 2.0
+"""Fuel map torque grid spacing [N·m]."""
+
+
+@dataclass(frozen=True)
+class CarArrays:
+    """The car as the kernel sees it. All arrays float64, SI units."""
+
+    p: np.ndarray            # parameter vector, see hybridlap.solver.layout
+    lift_area: np.ndarray    # C_L A on the aero grid [m²]
+    drag_area: np.ndarray    # C_D A on the aero grid [m²]
+    torque: np.ndarray       # full-load torque on the engine grid [N·m]
+    braking_torque: np.ndarray  # engine-braking torque magnitude on the engine grid [N·m]
+    fuel_flow: np.ndarray    # (n_speed, n_torque) fuel mass flow [kg/s]
+    total_ratios: np.ndarray  # per gear [-]
+    equivalent_mass: np.ndarray  # per gear, Eq. (6) [kg]
+
+
+def _uniform(x_src: np.ndarray, y_src: np.ndarray, step: float, start: float = 0.0):
+    end = max(float(x_src[-1]), start + step)
+    n = int(np.ceil((end - start) / step)) + 1
+    grid = start + step * np.arange(n)
+    return grid, np.interp(grid, x_src, y_src)
+
+
+def fuel_flow_table(car: Car) -> tuple[np.ndarray, float, float, float, float]:
+    """Fuel mass flow [kg/s] on a uniform (engine speed, torque) grid.
+
+    Flow = BSFC · T · ω; BSFC is interpolated bilinearly in the map and held
+    at its edges; between zero torque and the map's lowest torque the flow runs
+    linearly from the overrun flow.
+    """
+    fm = car.engine.fuel_map
+    rpm = np.asarray(fm.speed_rpm)
+    tq = np.asarray(fm.torque_nm)
+    bsfc = np.asarray(fm.bsfc_gkwh, dtype=float)
+    rpm_grid = np.arange(0.0, max(car.engine.rev_limit_rpm, rpm[-1]) + FUEL_DRPM, FUEL_DRPM)
+    tq_grid = np.arange(0.0, tq[-1] * 1.3 + FUEL_DT, FUEL_DT)
+    # bilinear BSFC with clamping at the map's edges
+    interp = RegularGridInterpolator((rpm, tq), bsfc, method="linear", bounds_error=False,
+                                     fill_value=None)
+    rr, tt = np.meshgrid(np.clip(rpm_grid, rpm[0], rpm[-1]), np.clip(tq_grid, tq[0], tq[-1]),
+                         indexing="ij")
+    b = interp(np.stack([rr.ravel(), tt.ravel()], axis=1)).reshape(rr.shape)
+    omega = rpm_grid[:, None] * RPM
+    flow = b * tq_grid[None, :] * omega / 3.6e9
+    # below the map's lowest torque the flow runs linearly down to the overrun flow
+    overrun = fm.overrun_fuel_flow_gs / 1000.0
+    flow_at_min = b[:, 0] * tq[0] * rpm_grid * RPM / 3.6e9
+    low = tq_grid < tq[0]
+    frac = tq_grid[low] / tq[0]
+    flow[:, low] = overrun * (1.0 - frac)[None, :] + flow_at_min[:, None] * frac[None, :]
+    return flow, 0.0, FUEL_DRPM * RPM, 0.0, FUEL_DT
+
+
+def equivalent_masses(car: Car, mass: float | None = None, extra_engine_inertia: float = 0.0,
+                      extra_driveline_inertia: float = 0.0) -> np.ndarray:
+    """Equivalent mass per gear, Eq. (6) of SAE 2008-01-2964 [kg]."""
+    m = car.total_mass if mass is None else mass
+    r = car.geometry.wheel_radius_m
+    tf = car.gearbox.final_drive
+    tot = car.total_ratios
+    j = car.inertia
+    return m + (j.wheels_kgm2 + (j.driveline_kgm2 + extra_driveline_inertia) * tf ** 2
+                + (j.engine_kgm2 + extra_engine_inertia) * tot ** 2) / r ** 2
+
+
+def pack_car(car: Car, mass: float | None = None) -> CarArrays:
+    """Build the kernel arrays of ``car``; ``mass`` [kg] overrides the total mass."""
+    p = np.zeros(L.N_PARAMS)
+    m = car.total_mass if mass is None else float(mass)
+    g, a, t, e, gb = car.geometry, car.aero, car.tyre, car.engine, car.gearbox
+    p[L.MASS] = m
+    p[L.AIR_DENSITY] = a.air_density_kgm3
+    p[L.FRONT_WEIGHT] = g.front_weight_fraction
+    p[L.WHEELBASE] = g.wheelbase_m
+    p[L.CG_HEIGHT] = g.cg_height_m
+    p[L.AERO_FRONT] = a.front_balance
+    p[L.MU_LATERAL] = t.mu_lateral
+    p[L.MU_TRACTION] = t.mu_traction
+    p[L.MU_BRAKING] = t.mu_braking
+    p[L.LOAD_SENSITIVITY] = t.load_sensitivity
+    p[L.NOMINAL_LOAD] = t.nominal_load_n
+    p[L.ROLL_F0] = t.rolling_f0
+    p[L.ROLL_K] = t.rolling_k_s2m2
+    p[L.WHEEL_RADIUS] = g.wheel_radius_m
+    p[L.FINAL_DRIVE] = gb.final_drive
+    p[L.EFFICIENCY] = gb.efficiency
+    p[L.SHIFT_TIME] = gb.shift_time_s
+    p[L.UPSHIFT_SPEED] = gb.upshift_rpm * RPM
+    p[L.DOWNSHIFT_SPEED] = gb.downshift_rpm * RPM
+    p[L.REV_LIMIT] = e.rev_limit_rpm * RPM
+    p[L.LAUNCH_SPEED] = e.launch_rpm * RPM
+    p[L.SPEED_BOUND] = max(1.2 * car.top_speed_at_rev_limit(), 40.0)
+
+    speed = np.asarray(a.speed_kmh) * KMH
+    if speed.size == 1:
+        speed = np.array([0.0, 1.0])
+        lift = np.repeat(a.lift_area_m2, 2)
+        dragc = np.repeat(a.drag_area_m2, 2)
+    else:
+        lift, dragc = np.asarray(a.lift_area_m2), np.asarray(a.drag_area_m2)
+    _, lift_tab = _uniform(speed, lift, AERO_DV)
+    _, drag_tab = _uniform(speed, dragc, AERO_DV)
+    p[L.AERO_V0] = 0.0
+    p[L.AERO_DV] = AERO_DV
+
+    rpm = np.asarray(e.speed_rpm)
+    _, torque_tab = _uniform(rpm, np.asarray(e.full_load_torque_nm), ENGINE_DRPM)
+    _, brake_tab = _uniform(rpm, np.asarray(e.braking_torque_nm), ENGINE_DRPM)
+    p[L.ENGINE_W0] = 0.0
+    p[L.ENGINE_DW] = ENGINE_DRPM * RPM
+
+    flow, w0, dw, t0, dt = fuel_flow_table(car)
+    p[L.FUEL_W0], p[L.FUEL_DW], p[L.FUEL_T0], p[L.FUEL_DT] = w0, dw, t0, dt
+
+    return CarArrays(p=p, lift_area=lift_tab, drag_area=drag_tab, torque=torque_tab,
+                     braking_torque=brake_tab, fuel_flow=np.ascontiguousarray(flow),
+                     total_ratios=np.ascontiguousarray(car.total_ratios),
+                     equivalent_mass=equivalent_masses(car, m))
