@@ -29,12 +29,12 @@ def engine_speed(speed, total_ratio, wheel_radius):
 
 
 @njit(cache=True, inline="always")
-def full_load_torque(omega, omega0, domega, torque_table):
+def full_load_torque(omega, omega0, inv_domega, torque_table):
     """Full-load engine torque from its map [N·m] at engine speed ``omega`` [rad/s].
 
-    ``torque_table`` is sampled at ``omega0 + k*domega`` [rad/s].
+    ``torque_table`` is sampled at ``omega0 + k/inv_domega`` [rad/s].
     """
-    return interp_uniform(omega, omega0, domega, torque_table)
+    return interp_uniform(omega, omega0, inv_domega, torque_table)
 
 
 @njit(cache=True, inline="always")
@@ -61,7 +61,7 @@ def tractive_force(engine_torque, total_ratio, efficiency, wheel_radius):
 
 
 @njit(cache=True, inline="always")
-def fuel_mass_flow(omega, torque, omega0, domega, torque0, dtorque, flow_table):
+def fuel_mass_flow(omega, torque, omega0, inv_domega, torque0, inv_dtorque, flow_table):
     """Fuel mass flow from the engine's map [kg/s].
 
     Parameters
@@ -70,13 +70,13 @@ def fuel_mass_flow(omega, torque, omega0, domega, torque0, dtorque, flow_table):
         Engine speed [rad/s].
     torque : float
         Brake torque [N·m]; values ≤ 0 read the overrun column (torque 0).
-    omega0, domega, torque0, dtorque : float
-        Grids of ``flow_table`` [rad/s, N·m].
+    omega0, inv_domega, torque0, inv_dtorque : float
+        Origins [rad/s, N·m] and inverse spacings [s/rad, 1/(N·m)] of the grids of ``flow_table``.
     flow_table : ndarray, shape (n_speed, n_torque)
         Fuel mass flow [kg/s].
     """
     t = torque if torque > 0.0 else 0.0
-    return interp_uniform_2d(omega, t, omega0, domega, torque0, dtorque, flow_table)
+    return interp_uniform_2d(omega, t, omega0, inv_domega, torque0, inv_dtorque, flow_table)
 
 
 @njit(cache=True, inline="always")
@@ -138,7 +138,7 @@ def clutch_engine_speed(speed, total_ratio, wheel_radius, launch_speed, first_ge
 
 @njit(cache=True, inline="always")
 def best_gear(speed, total_ratios, wheel_radius, rev_limit, launch_speed,
-              efficiency, omega0, domega, torque_table):
+              efficiency, omega0, inv_domega, torque_table):
     """Gear that gives the largest full-load tractive force at this speed.
 
     The paper starts every traction zone in this gear. Gears that would
@@ -155,7 +155,7 @@ def best_gear(speed, total_ratios, wheel_radius, rev_limit, launch_speed,
         w = clutch_engine_speed(speed, total_ratios[g], wheel_radius, launch_speed, g == 0)
         if w > rev_limit:
             continue
-        f = tractive_force(full_load_torque(w, omega0, domega, torque_table),
+        f = tractive_force(full_load_torque(w, omega0, inv_domega, torque_table),
                            total_ratios[g], efficiency, wheel_radius)
         if f > best_force:
             best_force = f
@@ -186,7 +186,8 @@ def braking_gear(speed, total_ratios, wheel_radius, downshift_speed):
     int
         Gear index (0 = first).
     """
+    threshold = downshift_speed * wheel_radius
     for g in range(total_ratios.shape[0] - 1, -1, -1):
-        if speed * total_ratios[g] / wheel_radius >= downshift_speed:
+        if speed * total_ratios[g] >= threshold:
             return g
     return 0

@@ -49,14 +49,14 @@ import numpy as np
 from numba import njit
 
 from ..models.aero import downforce, drag
-from ..models.interp import interp_uniform
+from ..models.interp import interp_uniform, interp_uniform_pair
 from ..models.loads import (axle_normal_load, body_normal_load, lateral_force_demand,
                             load_transfer_gain, road_factors)
 from ..models.powertrain import (best_gear, braking_gear, clutch_engine_speed, fuel_mass_flow,
                                  full_load_torque, tractive_force)
 from ..models.resistance import GRAVITY, rolling_resistance
 from ..models.tyre import (axle_cornering_speed_squared, driven_axle_traction_limit,
-                           ellipse_longitudinal_limit, friction_coefficient)
+                           friction_coefficient)
 from . import layout as L
 
 MIN_SPEED = 1e-3
@@ -88,8 +88,7 @@ def road_factor_array(curvature, gradient, bank):
 def _aero(v, p, cla_tab, cda_tab):
     """Downforce and drag [N] at speed ``v`` [m/s]."""
     rho = p[L.AIR_DENSITY]
-    cla = interp_uniform(v, p[L.AERO_V0], p[L.AERO_DV], cla_tab)
-    cda = interp_uniform(v, p[L.AERO_V0], p[L.AERO_DV], cda_tab)
+    cla, cda = interp_uniform_pair(v, p[L.AERO_V0], p[L.AERO_DV], cla_tab, cda_tab)
     return downforce(v, rho, cla), drag(v, rho, cda)
 
 
@@ -225,47 +224,67 @@ def max_cornering_speed(road, i, p, cla_tab, guess=-1.0):
 
 @njit(cache=True, inline="always")
 def _forces(v, road, i, p, cla_tab, cda_tab):
-    """Downforce, drag, rolling resistance and gradient force [N] at speed ``v``."""
-    m = p[L.MASS]
-    fz, fd = _aero(v, p, cla_tab, cda_tab)
-    n = body_normal_load(m, v, road[KAPPA_NORMAL, i], road[NORMAL_G, i]) + fz
-    fr = rolling_resistance(v, n, p[L.ROLL_F0], p[L.ROLL_K])
-    fg = m * road[ALONG_G, i]
-    return fz, fd, fr, fg
+    """The loads and resistances of segment ``i`` at speed ``v`` [m/s].
 
-
-@njit(cache=True, inline="always")
-def braking_force_limit(v, road, i, p, fz):
-    """Largest tyre braking force [N]: whole-car friction ellipse, ideal balance.
-
-    ``fz`` is the downforce at ``v`` [N].
+    Returns
+    -------
+    fy : float
+        Magnitude of the lateral force demand [N].
+    nb : float
+        Body normal load without aero [N].
+    fz, fd, fr, fg : float
+        Downforce, drag, rolling resistance and gradient force [N].
     """
     m = p[L.MASS]
+    fz, fd = _aero(v, p, cla_tab, cda_tab)
     fy = abs(lateral_force_demand(m, v, road[KAPPA_LAT, i], road[LATERAL_G, i]))
-    n = body_normal_load(m, v, road[KAPPA_NORMAL, i], road[NORMAL_G, i]) + fz
-    mu_b = _mu(p[L.MU_BRAKING], p, 0.25 * n)
-    mu_y = _mu(p[L.MU_LATERAL], p, 0.25 * n)
-    return ellipse_longitudinal_limit(mu_b * n, fy, mu_y * n)
+    nb = body_normal_load(m, v, road[KAPPA_NORMAL, i], road[NORMAL_G, i])
+    fr = rolling_resistance(v, nb + fz, p[L.ROLL_F0], p[L.ROLL_K])
+    fg = m * road[ALONG_G, i]
+    return fy, nb, fz, fd, fr, fg
 
 
 @njit(cache=True, inline="always")
-def traction_force_limit(v, road, i, p, fz, meq, resist):
+def braking_force_limit(fy, nb, fz, p):
+    """Largest tyre braking force [N]: whole-car friction ellipse, ideal balance.
+
+    Parameters are the lateral demand, body load and downforce from
+    :func:`_forces` [N].
+    """
+    n = nb + fz
+    mu_y = _mu(p[L.MU_LATERAL], p, 0.25 * n)
+    # the ellipse F_b = μ_b N sqrt(1 − (F_y / μ_y N)²), written without a division:
+    # both coefficients share the load sensitivity, so μ_b / μ_y is a constant
+    fy_max = mu_y * n
+    r = fy_max * fy_max - fy * fy
+    return p[L.BRAKE_TO_LATERAL] * math.sqrt(r) if r > 0.0 else 0.0
+
+
+@njit(cache=True, inline="always")
+def traction_force_limit(fy, nb, fz, p, transfer_gain, resist):
     """Largest traction force of the driven rear axle [N].
 
     Includes the longitudinal load transfer (closed form, see
     :func:`hybridlap.models.tyre.driven_axle_traction_limit`), one update of
     the load-sensitive friction coefficient at the loaded axle, and the front
-    axle's need to keep its lateral grip as load moves rearwards. ``fz`` is
-    the downforce [N] and ``resist`` the resistance [N] at ``v``.
+    axle's need to keep its lateral grip as load moves rearwards.
+
+    Parameters
+    ----------
+    fy, nb, fz : float
+        Lateral demand, body load and downforce from :func:`_forces` [N].
+    p : tuple
+        Parameters.
+    transfer_gain : float
+        B of :func:`hybridlap.models.loads.load_transfer_gain` in this gear [-].
+    resist : float
+        Drag, rolling resistance and gradient force [N].
     """
-    m = p[L.MASS]
-    fy = abs(lateral_force_demand(m, v, road[KAPPA_LAT, i], road[LATERAL_G, i]))
-    nb = body_normal_load(m, v, road[KAPPA_NORMAL, i], road[NORMAL_G, i])
     wf = p[L.FRONT_WEIGHT]
     af = p[L.AERO_FRONT]
     nf0 = axle_normal_load(nb, fz, wf, af)
     nr0 = axle_normal_load(nb, fz, 1.0 - wf, 1.0 - af)
-    b = load_transfer_gain(m, meq, p[L.CG_HEIGHT], p[L.WHEELBASE])
+    b = transfer_gain
     a = nr0 - b * resist
     fyr = (1.0 - wf) * fy
     mux = _mu(p[L.MU_TRACTION], p, 0.5 * nr0)
@@ -281,6 +300,15 @@ def traction_force_limit(v, road, i, p, fz, meq, resist):
         if fx_front < fx:
             fx = fx_front if fx_front > 0.0 else 0.0
     return fx
+
+
+@njit(cache=True)
+def transfer_gains(p, meq_tab):
+    """Load-transfer gain B per gear [-], see :func:`load_transfer_gain`."""
+    out = np.empty(meq_tab.shape[0])
+    for g in range(meq_tab.shape[0]):
+        out[g] = load_transfer_gain(p[L.MASS], meq_tab[g], p[L.CG_HEIGHT], p[L.WHEELBASE])
+    return out
 
 
 @njit(cache=True)
@@ -314,15 +342,16 @@ def braking_envelope(ds, road, p, cla_tab, cda_tab, total_ratios, meq_tab, node_
     out_vb[k] = vb_next
     radius = p[L.WHEEL_RADIUS]
     down = p[L.DOWNSHIFT_SPEED]
+    two_ds_inv_meq = 2.0 * ds / meq_tab
     for step in range(1, n + 1):
         i = k - step          # segment i runs from node i to node i+1
         if i < 0:
             i += n
         v = vb_next
         g = braking_gear(v, total_ratios, radius, down)
-        fz, fd, fr, fg = _forces(v, road, i, p, cla_tab, cda_tab)
-        fb = braking_force_limit(v, road, i, p, fz)
-        v2 = v * v + 2.0 * (fb + fd + fr + fg) / meq_tab[g] * ds
+        fy, nb, fz, fd, fr, fg = _forces(v, road, i, p, cla_tab, cda_tab)
+        fb = braking_force_limit(fy, nb, fz, p)
+        v2 = v * v + (fb + fd + fr + fg) * two_ds_inv_meq[g]
         vi = math.sqrt(v2) if v2 > MIN_SPEED * MIN_SPEED else MIN_SPEED
         if vi > node_cap[i]:
             vi = node_cap[i]
@@ -367,8 +396,9 @@ def traction_pass(ds, road, p, cla_tab, cda_tab, torque_tab, total_ratios, meq_t
     timer = 0.0
     check_join = join_clamped.shape[0] == n + 1
     two_ds = 2.0 * ds
+    gains = transfer_gains(p, meq_tab)
     for i in range(n):
-        fz, fd, fr, fg = _forces(v, road, i, p, cla_tab, cda_tab)
+        fy, nb, fz, fd, fr, fg = _forces(v, road, i, p, cla_tab, cda_tab)
         resist = fd + fr + fg
         vcap = vb[i + 1]
         # quick test: if even coasting overshoots the envelope, this segment brakes
@@ -402,7 +432,7 @@ def traction_pass(ds, road, p, cla_tab, cda_tab, torque_tab, total_ratios, meq_t
         if timer > 0.0:
             dt_est = ds / v
             favail *= 1.0 - timer / dt_est if timer < dt_est else 0.0
-        fgrip = traction_force_limit(v, road, i, p, fz, meq, resist)
+        fgrip = traction_force_limit(fy, nb, fz, p, gains[g], resist)
         ftrac = favail + extra_force[i]
         fx = ftrac if ftrac < fgrip else fgrip
         v2 = v * v + two_ds * (fx - resist) / meq

@@ -57,6 +57,22 @@ def road_factors_of(track: Track) -> np.ndarray:
     return road
 
 
+_PACK_CACHE: dict[tuple[int, float | None], tuple[weakref.ref, CarArrays]] = {}
+
+
+def packed(car: Car, mass: float | None = None) -> CarArrays:
+    """The kernel arrays of ``car`` at ``mass`` [kg], packed once per car object."""
+    key = (id(car), None if mass is None else float(mass))
+    hit = _PACK_CACHE.get(key)
+    if hit is not None and hit[0]() is car:
+        return hit[1]
+    arrays = pack_car(car, mass)
+    if len(_PACK_CACHE) > 256:
+        _PACK_CACHE.clear()
+    _PACK_CACHE[key] = (weakref.ref(car, lambda _ref, k=key: _PACK_CACHE.pop(k, None)), arrays)
+    return arrays
+
+
 def run_kernel(arrays: CarArrays, track: Track, standing_start: bool = False,
                extra_force: np.ndarray | None = None) -> LapArrays:
     """Run the lap kernel on packed car arrays; no validation (internal, fast path)."""
@@ -74,7 +90,8 @@ def run_kernel(arrays: CarArrays, track: Track, standing_start: bool = False,
     work = np.empty((2, n + 1), dtype=np.int8)
     ds = track.step
     road = road_factors_of(track)
-    passes = simulate_lap_kernel(ds, road, arrays.p,
+    p = tuple(arrays.p)    # a tuple lets numba keep the parameters in registers
+    passes = simulate_lap_kernel(ds, road, p,
                                  arrays.lift_area, arrays.drag_area, arrays.torque,
                                  arrays.total_ratios, arrays.equivalent_mass, extra_force,
                                  standing_start, v, gear, fx, favail, resist, mode, vlim, vb, work)
@@ -85,7 +102,7 @@ def run_kernel(arrays: CarArrays, track: Track, standing_start: bool = False,
     tq = np.empty(n)
     thr = np.empty(n)
     flow = np.empty(n)
-    lap_time, fuel = lap_channels(ds, road, arrays.p, arrays.fuel_flow,
+    lap_time, fuel = lap_channels(ds, road, p, arrays.fuel_flow,
                                   arrays.total_ratios, extra_force, v, gear, fx, favail,
                                   dt, ax, ay, w, tq, thr, flow)
     return LapArrays(v, gear, fx, favail, resist, mode, vlim, vb, dt, ax, ay, w, tq, thr, flow,
@@ -285,7 +302,7 @@ def simulate_lap(car: Car, track: Track, standing_start: bool = False,
     if mass is not None and not (np.isfinite(mass) and mass > 0):
         raise input_error(ConfigError, "simulate_lap", "mass", mass, "must be > 0")
     t0 = _time.perf_counter()
-    arrays = run_kernel(pack_car(car, mass), track, standing_start, extra_traction_force)
+    arrays = run_kernel(packed(car, mass), track, standing_start, extra_traction_force)
     runtime = _time.perf_counter() - t0
     log.debug("lap %s on %s: %.3f s in %.2f ms", car.name, track.name, arrays.lap_time,
               runtime * 1e3)

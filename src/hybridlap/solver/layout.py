@@ -28,14 +28,15 @@ REV_LIMIT = 19         # [rad/s]
 LAUNCH_SPEED = 20      # clutch-slip engine speed at launch [rad/s]
 SPEED_BOUND = 21       # upper bound of the cornering-speed search [m/s]
 AERO_V0 = 22           # aero table grid origin [m/s]
-AERO_DV = 23           # aero table grid spacing [m/s]
+AERO_DV = 23           # inverse of the aero table grid spacing [s/m]
 ENGINE_W0 = 24         # torque tables grid origin [rad/s]
-ENGINE_DW = 25         # [rad/s]
+ENGINE_DW = 25         # inverse spacing [s/rad]
 FUEL_W0 = 26           # fuel map speed grid origin [rad/s]
-FUEL_DW = 27           # [rad/s]
+FUEL_DW = 27           # inverse spacing [s/rad]
 FUEL_T0 = 28           # fuel map torque grid origin [N·m]
-FUEL_DT = 29           # [N·m]
-N_PARAMS = 30
+FUEL_DT = 29           # inverse spacing [1/(N·m)]
+BRAKE_TO_LATERAL = 30  # mu_braking / mu_lateral [-] (same load sensitivity)
+N_PARAMS = 31
 
 # Segment modes written by the kernel
 MODE_BRAKING = -1

@@ -125,16 +125,17 @@ def pack_car(car: Car, mass: float | None = None) -> CarArrays:
     _, lift_tab = _uniform(speed, lift, AERO_DV)
     _, drag_tab = _uniform(speed, dragc, AERO_DV)
     p[L.AERO_V0] = 0.0
-    p[L.AERO_DV] = AERO_DV
+    p[L.AERO_DV] = 1.0 / AERO_DV
 
     rpm = np.asarray(e.speed_rpm)
     _, torque_tab = _uniform(rpm, np.asarray(e.full_load_torque_nm), ENGINE_DRPM)
     _, brake_tab = _uniform(rpm, np.asarray(e.braking_torque_nm), ENGINE_DRPM)
     p[L.ENGINE_W0] = 0.0
-    p[L.ENGINE_DW] = ENGINE_DRPM * RPM
+    p[L.ENGINE_DW] = 1.0 / (ENGINE_DRPM * RPM)
 
     flow, w0, dw, t0, dt = fuel_flow_table(car)
-    p[L.FUEL_W0], p[L.FUEL_DW], p[L.FUEL_T0], p[L.FUEL_DT] = w0, dw, t0, dt
+    p[L.FUEL_W0], p[L.FUEL_DW], p[L.FUEL_T0], p[L.FUEL_DT] = w0, 1.0 / dw, t0, 1.0 / dt
+    p[L.BRAKE_TO_LATERAL] = t.mu_braking / t.mu_lateral
 
     return CarArrays(p=p, lift_area=lift_tab, drag_area=drag_tab, torque=torque_tab,
                      braking_torque=brake_tab, fuel_flow=np.ascontiguousarray(flow),
