@@ -47,6 +47,16 @@ def turning(track: Track) -> float:
     return float(np.sum(track.curvature * track.segment_length))
 
 
+def turning_tolerance(track: Track) -> float:
+    """How far the curvature integral of a TOML track may stray from its exact
+    turning: each piece boundary moves by at most half a segment (the curvature
+    is sampled at segment midpoints), so the error is at most the jump in
+    curvature times half a segment, per boundary."""
+    k = track.curvature
+    jumps = np.abs(k - np.roll(k, 1))
+    return float(np.sum(jumps) * 0.5 * track.step) + 1e-9
+
+
 def write(path: Path, text: str) -> Path:
     path.write_text(text, encoding="utf-8")
     return path
@@ -118,7 +128,9 @@ def test_oval_length_and_curvature():
     assert track.pit_lane == PitLane(2642.4778, 300.0, 600.0, 100.0 / 3.6, 300.0)
 
 
-def test_segment_straddling_a_boundary_is_length_weighted(tmp_path):
+def test_segment_straddling_a_boundary(tmp_path):
+    """Gradient and bank are length-weighted over a straddling segment; curvature
+    is the piece's at the segment midpoint."""
     text = """
 [[segment]]
 type = "straight"
@@ -148,11 +160,15 @@ direction = "left"
     s = track.distance
     for i in range(track.n_segments):
         weights = [max(0.0, min(s[i + 1], ends[k + 1]) - max(s[i], ends[k])) for k in range(4)]
-        for column, name in ((1, "curvature"), (2, "gradient"), (3, "bank")):
+        for column, name in ((2, "gradient"), (3, "bank")):
             expected = sum(w * p[column] for w, p in zip(weights, pieces)) / (s[i + 1] - s[i])
             assert getattr(track, name)[i] == pytest.approx(expected, abs=1e-12)
+        mid = 0.5 * (s[i] + s[i + 1])
+        k = min(int(np.searchsorted(ends, mid, side="right")) - 1, 3)
+        assert track.curvature[i] == pieces[k][1]
     straddle = int(np.searchsorted(s, 100.3)) - 1
-    assert 0.0 < track.curvature[straddle] < 0.02
+    mid = 0.5 * (s[straddle] + s[straddle + 1])
+    assert track.curvature[straddle] == (0.02 if mid > 100.3 else 0.0)
 
 
 def test_hill_elevation_closes():
@@ -181,7 +197,7 @@ def test_builtin_tracks_close_and_do_not_cross(name, step):
     assert abs(track.step - step) <= step / 10 + 1e-12
     assert track.x[-1] == track.x[0] and track.y[-1] == track.y[0]
     assert track.elevation[-1] == track.elevation[0]
-    assert abs(abs(turning(track)) - 2.0 * math.pi) < 1e-9
+    assert abs(abs(turning(track)) - 2.0 * math.pi) <= turning_tolerance(track)
     assert find_self_crossing(track.x[:-1], track.y[:-1]) is None
     assert np.hypot(np.diff(track.x), np.diff(track.y)).max() <= track.step * (1 + 1e-9)
     assert track.sector_ends[-1] == track.length
@@ -206,7 +222,7 @@ def test_track_arrays_are_frozen_float64():
 def test_park_is_a_realistic_circuit():
     track = load_track("hybridlap-park")
     assert 4500.0 <= track.length <= 5500.0
-    assert turning(track) == pytest.approx(-2.0 * math.pi, abs=1e-9)  # clockwise
+    assert turning(track) == pytest.approx(-2.0 * math.pi, abs=turning_tolerance(track))  # clockwise
     radius = 1.0 / np.abs(track.curvature[np.abs(track.curvature) > 0])
     assert 15.0 <= radius.min() <= 25.0
     assert ((radius > 50) & (radius < 120)).any() and ((radius > 200) & (radius < 400)).any()
@@ -291,7 +307,7 @@ def test_toml_figure_eight_is_rejected(tmp_path):
     assert_one_line_error(excinfo, "eight.toml", "segment[1] and segment[3]", "crosses itself")
     track = load_track(path, bridges=1)
     assert track.length == pytest.approx(400.0 + 300.0 * math.pi)
-    assert abs(turning(track)) < 1e-9
+    assert abs(turning(track)) <= turning_tolerance(track)
 
 
 def test_unknown_builtin_lists_names():
@@ -326,7 +342,7 @@ def test_property_toml_length_and_turning(radii, width, height, step, tmp_path_f
     r1, r2, r3, r4 = radii
     sides = 2 * width + 2 * height + 2 * r1 - 2 * r3
     assert track.length == pytest.approx(sides + 0.5 * math.pi * sum(radii), abs=1e-6)
-    assert turning(track) == pytest.approx(2.0 * math.pi, abs=1e-6)
+    assert turning(track) == pytest.approx(2.0 * math.pi, abs=turning_tolerance(track))
     assert abs(track.step - step) <= step / 10
 
 

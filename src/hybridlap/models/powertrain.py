@@ -137,31 +137,33 @@ def clutch_engine_speed(speed, total_ratio, wheel_radius, launch_speed, first_ge
 
 
 @njit(cache=True, inline="always")
-def best_gear(speed, total_ratios, wheel_radius, rev_limit, launch_speed,
+def best_gear(speed, total_ratios, wheel_radius, rev_limit, upshift_speed, launch_speed,
               efficiency, omega0, inv_domega, torque_table):
     """Gear that gives the largest full-load tractive force at this speed.
 
-    The paper starts every traction zone in this gear. Gears that would
-    over-rev are excluded; first gear may slip its clutch.
+    The paper starts every traction zone in this gear. Gears that would run at
+    or above the upshift speed are excluded (the gearbox would shift out of
+    them at once), unless no other gear is left; first gear may slip its clutch.
 
     Returns
     -------
     int
         Gear index (0 = first).
     """
-    best = 0
+    best = -1
     best_force = -1.0
+    top = total_ratios.shape[0] - 1
     for g in range(total_ratios.shape[0]):
         w = clutch_engine_speed(speed, total_ratios[g], wheel_radius, launch_speed, g == 0)
-        if w > rev_limit:
+        if w > rev_limit or (w >= upshift_speed and g < top):
             continue
         f = tractive_force(full_load_torque(w, omega0, inv_domega, torque_table),
                            total_ratios[g], efficiency, wheel_radius)
         if f > best_force:
             best_force = f
             best = g
-    if best_force < 0.0:
-        return total_ratios.shape[0] - 1
+    if best < 0:
+        return top
     return best
 
 

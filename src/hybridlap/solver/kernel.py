@@ -55,9 +55,16 @@ from ..models.loads import (axle_normal_load, body_normal_load, lateral_force_de
 from ..models.powertrain import (best_gear, braking_gear, clutch_engine_speed, fuel_mass_flow,
                                  full_load_torque, tractive_force)
 from ..models.resistance import GRAVITY, rolling_resistance
+from ..models.kers import (braking_split, cvt_can_transfer, flywheel_speed, flywheel_spin_loss,
+                           motor_wheel_force_limit, supercapacitor_loss, supercapacitor_voltage)
 from ..models.tyre import (axle_cornering_speed_squared, driven_axle_traction_limit,
                            friction_coefficient)
 from . import layout as L
+
+FASTMATH = {"arcp", "contract"}
+"""LLVM fast-math flags of the kernels: reciprocal division (a loop-invariant
+divisor becomes one reciprocal) and fused multiply-add. Neither assumes away
+infinities or NaN, and results stay deterministic."""
 
 MIN_SPEED = 1e-3
 """Floor on node speed [m/s], so that a segment time is always finite."""
@@ -69,7 +76,7 @@ KAPPA_LAT = 3
 KAPPA_NORMAL = 4
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FASTMATH)
 def road_factor_array(curvature, gradient, bank):
     """Road factors of every segment, shape (5, N); see :func:`road_factors`."""
     n = curvature.shape[0]
@@ -84,7 +91,7 @@ def road_factor_array(curvature, gradient, bank):
     return out
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", fastmath=FASTMATH)
 def _aero(v, p, cla_tab, cda_tab):
     """Downforce and drag [N] at speed ``v`` [m/s]."""
     rho = p[L.AIR_DENSITY]
@@ -92,12 +99,12 @@ def _aero(v, p, cla_tab, cda_tab):
     return downforce(v, rho, cla), drag(v, rho, cda)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", fastmath=FASTMATH)
 def _mu(mu0, p, tyre_load):
     return friction_coefficient(mu0, p[L.LOAD_SENSITIVITY], p[L.NOMINAL_LOAD], tyre_load)
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FASTMATH)
 def cornering_margin(v, road, i, p, cla_tab):
     """Smallest axle grip margin in steady cornering at speed ``v`` on segment ``i`` [N].
 
@@ -118,7 +125,7 @@ def cornering_margin(v, road, i, p, cla_tab):
     return mf if mf < mr else mr
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FASTMATH)
 def _bisect_cornering(road, i, p, cla_tab, hi):
     """Fallback: largest speed in [0, hi] with a non-negative cornering margin [m/s]."""
     lo = 0.0
@@ -133,43 +140,84 @@ def _bisect_cornering(road, i, p, cla_tab, hi):
     return lo
 
 
-@njit(cache=True, inline="always")
-def _axle_speed(v, p, share_w, share_a, half_rho, m, ng, lg, kl, kn, cla_tab, bound):
-    """Closed-form cornering speed of one axle with C_L A taken at ``v`` [m/s].
+@njit(cache=True, inline="always", fastmath=FASTMATH)
+def _drive_factor(v, road, i, p, cla_tab, cda_tab):
+    """Share of the rear tyres' lateral grip left while they drive against the resistances.
 
-    Returns -1 when the axle cannot hold the corner even at rest.
+    Holding a corner at constant speed, the driven rear axle pushes against
+    drag, rolling resistance and gradient, F_x = R(v); its friction ellipse then
+    leaves μ_y N sqrt(1 − (R / μ_x N)²) laterally. Returns that square root [-].
+    """
+    fy, nb, fz, fd, fr, fg = _forces(v, road, i, p, cla_tab, cda_tab)
+    resist = fd + fr + fg
+    if resist <= 0.0:
+        return 1.0
+    nr = axle_normal_load(nb, fz, 1.0 - p[L.FRONT_WEIGHT], 1.0 - p[L.AERO_FRONT])
+    if nr <= 0.0:
+        return 0.0
+    r = resist / (_mu(p[L.MU_TRACTION], p, 0.5 * nr) * nr)
+    return math.sqrt(1.0 - r * r) if r < 1.0 else 0.0
+
+
+@njit(cache=True, inline="always", fastmath=FASTMATH)
+def _axle_speed(v, p, share_w, share_a, half_rho, m, ng, lg, kl, kn, cla_tab, cda_tab, road, i,
+                bound, driven):
+    """Closed-form cornering speed of one axle with the data taken at ``v`` [m/s].
+
+    For the driven axle the lateral coefficient is reduced by
+    :func:`_drive_factor` at ``v``. Returns -1 when the axle cannot hold the
+    corner even at rest.
     """
     q = half_rho * interp_uniform(v, p[L.AERO_V0], p[L.AERO_DV], cla_tab)
-    u = axle_cornering_speed_squared(p[L.MU_LATERAL], p[L.LOAD_SENSITIVITY], p[L.NOMINAL_LOAD],
+    mu = p[L.MU_LATERAL]
+    if driven:
+        mu *= _drive_factor(v, road, i, p, cla_tab, cda_tab)
+    u = axle_cornering_speed_squared(mu, p[L.LOAD_SENSITIVITY], p[L.NOMINAL_LOAD],
                                      share_w, share_a, m, ng, lg, kl, kn, q)
     if u < 0.0:
         return -1.0
     return math.sqrt(u) if u < bound * bound else bound
 
 
-@njit(cache=True, inline="always")
-def _axle_fixed_point(v0, p, share_w, share_a, half_rho, m, ng, lg, kl, kn, cla_tab, bound):
+@njit(cache=True, inline="always", fastmath=FASTMATH)
+def _axle_fixed_point(v0, p, share_w, share_a, half_rho, m, ng, lg, kl, kn, cla_tab, cda_tab,
+                      road, i, bound, driven, h0, slope):
     """Solve v = h(v) for one axle by the secant method from ``v0`` [m/s].
 
-    ``h`` is the closed-form axle speed with the aero data read at ``v``.
+    ``h`` is the closed-form axle speed with the speed-dependent data read at
+    ``v``; ``h0`` is h(v0), already known. The first step uses ``slope``, an
+    estimate of h'(v) (for example from the neighbouring segment), so that a
+    good start converges in one more evaluation.
+
+    Returns
+    -------
+    (float, float)
+        The speed (-2 when it did not converge, 0 when the axle cannot hold
+        the corner) and the last secant estimate of h'.
     """
     v_prev = v0
-    h = _axle_speed(v_prev, p, share_w, share_a, half_rho, m, ng, lg, kl, kn, cla_tab, bound)
-    if h < 0.0:
-        return 0.0
-    r_prev = h - v_prev
-    v = h
-    if abs(r_prev) <= 1e-8 * (1.0 + v_prev):
-        return v
+    r_prev = h0 - v0
+    if abs(r_prev) <= 1e-8 * (1.0 + v0):
+        return h0, slope
+    s = slope if slope < 0.9 else 0.0
+    v = v0 + r_prev / (1.0 - s)
+    if v > bound:
+        v = bound
+    elif v <= 0.0:
+        v = 0.5 * v0
     for _ in range(60):
-        h = _axle_speed(v, p, share_w, share_a, half_rho, m, ng, lg, kl, kn, cla_tab, bound)
+        h = _axle_speed(v, p, share_w, share_a, half_rho, m, ng, lg, kl, kn, cla_tab, cda_tab,
+                        road, i, bound, driven)
         if h < 0.0:
-            return 0.0
+            return 0.0, slope
         r = h - v
+        dv = v - v_prev
+        if dv != 0.0:
+            s = 1.0 + (r - r_prev) / dv
         if abs(r) <= 1e-8 * (1.0 + v):
-            return h
+            return h, s
         denom = r - r_prev
-        v_next = v - r * (v - v_prev) / denom if denom != 0.0 else h
+        v_next = v - r * dv / denom if denom != 0.0 else h
         if v_next > bound:
             v_next = bound
         elif v_next <= 0.0:
@@ -177,24 +225,28 @@ def _axle_fixed_point(v0, p, share_w, share_a, half_rho, m, ng, lg, kl, kn, cla_
         v_prev = v
         r_prev = r
         v = v_next
-    return -2.0   # no convergence: the caller falls back to bisection
+    return -2.0, slope   # no convergence: the caller falls back to bisection
 
 
-@njit(cache=True)
-def max_cornering_speed(road, i, p, cla_tab, guess=-1.0):
+@njit(cache=True, fastmath=FASTMATH)
+def max_cornering_speed(road, i, p, cla_tab, cda_tab, guess=-1.0, memo=np.zeros(3)):
     """Largest steady cornering speed on segment ``i`` [m/s].
 
-    Closed form per axle for a given C_L A (a quadratic in v²), iterated to a
-    fixed point on the speed-dependent aero data by the secant method, started
-    from ``guess`` [m/s] (for example the neighbouring segment's limit). The
-    axle that saturates first at the first estimate is solved first, then the
-    other is checked at that speed. Returns ``p[SPEED_BOUND]`` when the segment
-    can be taken at that speed and 0 when it cannot be held even at rest.
+    Closed form per axle for given data (a quadratic in v², see
+    :func:`hybridlap.models.tyre.axle_cornering_speed_squared`), iterated to a
+    fixed point on the speed-dependent data by the secant method. The driven
+    rear axle must also push against the resistances inside its friction
+    ellipse (:func:`_drive_factor`), so the limit is a steady state the car
+    can hold. Both axles are solved or checked; the lower speed wins.
+
+    ``guess`` [m/s] is a starting speed (the neighbouring segment's limit) and
+    ``memo`` carries, from one segment to the next, the secant slopes of the
+    front and rear axle and which axle limited (0 front, 1 rear); it is
+    updated in place. Returns ``p[SPEED_BOUND]`` when the segment can be taken
+    at that speed laterally, and 0 when it cannot be held even at rest.
     """
     bound = p[L.SPEED_BOUND]
     m = p[L.MASS]
-    if cornering_margin(bound, road, i, p, cla_tab) >= 0.0:
-        return bound
     wf = p[L.FRONT_WEIGHT]
     af = p[L.AERO_FRONT]
     half_rho = 0.5 * p[L.AIR_DENSITY]
@@ -202,27 +254,94 @@ def max_cornering_speed(road, i, p, cla_tab, guess=-1.0):
     lg = road[LATERAL_G, i]
     kl = road[KAPPA_LAT, i]
     kn = road[KAPPA_NORMAL, i]
-    v0 = guess if 0.0 < guess < bound else bound
-    hf = _axle_speed(v0, p, wf, af, half_rho, m, ng, lg, kl, kn, cla_tab, bound)
-    hr = _axle_speed(v0, p, 1.0 - wf, 1.0 - af, half_rho, m, ng, lg, kl, kn, cla_tab, bound)
-    if hf < 0.0 or hr < 0.0:
-        return 0.0
-    first_w, first_a, other_w, other_a = wf, af, 1.0 - wf, 1.0 - af
-    if hr < hf:
-        first_w, first_a, other_w, other_a = other_w, other_a, first_w, first_a
-    v = _axle_fixed_point(v0, p, first_w, first_a, half_rho, m, ng, lg, kl, kn, cla_tab, bound)
-    if v >= 0.0:
-        h_other = _axle_speed(v, p, other_w, other_a, half_rho, m, ng, lg, kl, kn, cla_tab,
-                              bound)
-        if h_other < v:
-            v = _axle_fixed_point(v, p, other_w, other_a, half_rho, m, ng, lg, kl, kn, cla_tab,
-                                  bound)
-    if v < 0.0 or v >= bound:
-        return _bisect_cornering(road, i, p, cla_tab, bound)
+    if not 0.0 < guess < bound:
+        # no neighbouring corner: test the bound, then start from both axles
+        if cornering_margin(bound, road, i, p, cla_tab) >= 0.0:
+            return bound
+        v0 = bound
+        hf = _axle_speed(v0, p, wf, af, half_rho, m, ng, lg, kl, kn, cla_tab, cda_tab, road, i,
+                         bound, False)
+        hr = _axle_speed(v0, p, 1.0 - wf, 1.0 - af, half_rho, m, ng, lg, kl, kn, cla_tab,
+                         cda_tab, road, i, bound, True)
+        if hf < 0.0 or hr < 0.0:
+            return 0.0
+        first = 1 if hr < hf else 0
+        h0 = hr if first == 1 else hf
+    else:
+        v0 = guess
+        first = int(memo[2])
+        if first == 1:
+            h0 = _axle_speed(v0, p, 1.0 - wf, 1.0 - af, half_rho, m, ng, lg, kl, kn, cla_tab,
+                             cda_tab, road, i, bound, True)
+        else:
+            h0 = _axle_speed(v0, p, wf, af, half_rho, m, ng, lg, kl, kn, cla_tab, cda_tab, road,
+                             i, bound, False)
+        if h0 < 0.0:
+            return 0.0
+    v = v0
+    for k in range(2):
+        axle = first if k == 0 else 1 - first
+        sw = 1.0 - wf if axle == 1 else wf
+        sa = 1.0 - af if axle == 1 else af
+        if k == 1:
+            h0 = _axle_speed(v, p, sw, sa, half_rho, m, ng, lg, kl, kn, cla_tab, cda_tab, road, i,
+                             bound, axle == 1)
+            if h0 < 0.0:
+                return 0.0
+            if h0 >= v:
+                break
+            v0 = v
+        v, memo[axle] = _axle_fixed_point(v0, p, sw, sa, half_rho, m, ng, lg, kl, kn, cla_tab,
+                                          cda_tab, road, i, bound, axle == 1, h0, memo[axle])
+        memo[2] = axle
+        if v < 0.0:
+            break
+    if v < 0.0:
+        v = _bisect_cornering(road, i, p, cla_tab, bound)
+        if drive_margin(v, road, i, p, cla_tab, cda_tab) < 0.0:
+            v = _drive_limited_speed(v, road, i, p, cla_tab, cda_tab)
     return v
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, fastmath=FASTMATH)
+def drive_margin(v, road, i, p, cla_tab, cda_tab):
+    """Rear-axle drive margin in steady cornering at speed ``v`` [N].
+
+    Holding a corner at constant speed needs the driven rear axle to push
+    against drag, rolling resistance and gradient while it also carries its
+    share of the lateral force: the margin is the rear ellipse's longitudinal
+    force at zero acceleration minus that resistance.
+    """
+    fy, nb, fz, fd, fr, fg = _forces(v, road, i, p, cla_tab, cda_tab)
+    wf = p[L.FRONT_WEIGHT]
+    nr = axle_normal_load(nb, fz, 1.0 - wf, 1.0 - p[L.AERO_FRONT])
+    mux = _mu(p[L.MU_TRACTION], p, 0.5 * nr)
+    muy = _mu(p[L.MU_LATERAL], p, 0.5 * nr)
+    fyr = (1.0 - wf) * fy
+    r = nr * nr - (fyr / muy) ** 2
+    fx = mux * math.sqrt(r) if r > 0.0 else 0.0
+    return fx - (fd + fr + fg)
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def _drive_limited_speed(v_hi, road, i, p, cla_tab, cda_tab):
+    """Largest speed below ``v_hi`` with a non-negative drive margin [m/s] (bisection)."""
+    lo = 0.0
+    hi = v_hi
+    if drive_margin(lo, road, i, p, cla_tab, cda_tab) < 0.0:
+        return 0.0
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        if drive_margin(mid, road, i, p, cla_tab, cda_tab) >= 0.0:
+            lo = mid
+        else:
+            hi = mid
+        if hi - lo < 1e-9 * (1.0 + lo):
+            break
+    return lo
+
+
+@njit(cache=True, inline="always", fastmath=FASTMATH)
 def _forces(v, road, i, p, cla_tab, cda_tab):
     """The loads and resistances of segment ``i`` at speed ``v`` [m/s].
 
@@ -244,7 +363,7 @@ def _forces(v, road, i, p, cla_tab, cda_tab):
     return fy, nb, fz, fd, fr, fg
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", fastmath=FASTMATH)
 def braking_force_limit(fy, nb, fz, p):
     """Largest tyre braking force [N]: whole-car friction ellipse, ideal balance.
 
@@ -260,17 +379,75 @@ def braking_force_limit(fy, nb, fz, p):
     return p[L.BRAKE_TO_LATERAL] * math.sqrt(r) if r > 0.0 else 0.0
 
 
-@njit(cache=True, inline="always")
-def traction_force_limit(fy, nb, fz, p, transfer_gain, resist):
-    """Largest traction force of the driven rear axle [N].
+@njit(cache=True, inline="always", fastmath=FASTMATH)
+def _rear_lateral_capacity(p, n):
+    """μ_y(N/2) N of the rear axle at load ``n`` [N], and its derivative in N [-]."""
+    s = p[L.LOAD_SENSITIVITY]
+    n0 = p[L.NOMINAL_LOAD]
+    mu0 = p[L.MU_LATERAL]
+    return _mu(mu0, p, 0.5 * n) * n, mu0 * (1.0 - s + s * n / n0)
 
-    Includes the longitudinal load transfer (closed form, see
-    :func:`hybridlap.models.tyre.driven_axle_traction_limit`), one update of
-    the load-sensitive friction coefficient at the loaded axle, and the front
-    axle's need to keep its lateral grip as load moves rearwards.
+
+@njit(cache=True, fastmath=FASTMATH)
+def rear_traction_root(a, b, fyr, nr0, p):
+    """Largest traction force the rear axle can give, with load transfer [N].
+
+    Solves F = (μ_x/μ_y) sqrt((μ_y(N/2) N)² − F_yr²) with N = A + B F and the
+    load-sensitive coefficients at the transferred load N (both share one
+    load sensitivity). Start: the closed-form root with the coefficients at
+    the steady load ``nr0`` (:func:`driven_axle_traction_limit`); then Newton.
 
     Parameters
     ----------
+    a : float
+        A, the rear load at zero net longitudinal force [N].
+    b : float
+        B, the load-transfer gain [-].
+    fyr : float
+        Lateral force on the rear axle [N].
+    nr0 : float
+        Rear load in steady motion [N].
+    p : tuple
+        Parameters.
+    """
+    mux = _mu(p[L.MU_TRACTION], p, 0.5 * nr0)
+    muy = _mu(p[L.MU_LATERAL], p, 0.5 * nr0)
+    f = driven_axle_traction_limit(mux, muy, a, b, fyr)
+    if f <= 0.0 or p[L.LOAD_SENSITIVITY] == 0.0:
+        return f
+    kappa = p[L.TRACTION_TO_LATERAL]
+    for _ in range(12):
+        n = a + b * f
+        psi, dpsi = _rear_lateral_capacity(p, n)
+        q = psi * psi - fyr * fyr
+        if q <= 0.0:
+            return 0.0
+        root = math.sqrt(q)
+        h = kappa * root - f
+        dh = kappa * psi * dpsi * b / root - 1.0
+        if dh >= 0.0:
+            break
+        step = h / dh
+        f -= step
+        if abs(step) <= 1e-12 * (1.0 + f):
+            break
+    return f if f > 0.0 else 0.0
+
+
+@njit(cache=True, inline="always", fastmath=FASTMATH)
+def traction_force(demand, fy, nb, fz, p, transfer_gain, resist):
+    """The traction force the tyres let the car use for a demand [N].
+
+    The driven rear axle's friction ellipse at its actual load, which grows
+    with the traction force itself (longitudinal load transfer N = A + B F):
+    when the demand fits, it is returned as it is; otherwise the largest force
+    that fits (:func:`rear_traction_root`). The front axle must also keep its
+    lateral grip as load moves rearwards.
+
+    Parameters
+    ----------
+    demand : float
+        Engine (and KERS) force offered [N].
     fy, nb, fz : float
         Lateral demand, body load and downforce from :func:`_forces` [N].
     p : tuple
@@ -282,19 +459,21 @@ def traction_force_limit(fy, nb, fz, p, transfer_gain, resist):
     """
     wf = p[L.FRONT_WEIGHT]
     af = p[L.AERO_FRONT]
-    nf0 = axle_normal_load(nb, fz, wf, af)
     nr0 = axle_normal_load(nb, fz, 1.0 - wf, 1.0 - af)
     b = transfer_gain
     a = nr0 - b * resist
     fyr = (1.0 - wf) * fy
-    mux = _mu(p[L.MU_TRACTION], p, 0.5 * nr0)
-    muy = _mu(p[L.MU_LATERAL], p, 0.5 * nr0)
-    fx = driven_axle_traction_limit(mux, muy, a, b, fyr)
-    nr1 = a + b * fx
-    mux = _mu(p[L.MU_TRACTION], p, 0.5 * nr1)
-    muy = _mu(p[L.MU_LATERAL], p, 0.5 * nr1)
-    fx = driven_axle_traction_limit(mux, muy, a, b, fyr)
+    fx = demand
+    n = a + b * demand
+    psi, _ = _rear_lateral_capacity(p, n)
+    q = psi * psi - fyr * fyr
+    kappa = p[L.TRACTION_TO_LATERAL]
+    if not math.isfinite(demand) or q < 0.0 or kappa * kappa * q < demand * demand:
+        limit = rear_traction_root(a, b, fyr, nr0, p)
+        if limit < fx:
+            fx = limit
     if b > 0.0:
+        nf0 = axle_normal_load(nb, fz, wf, af)
         muyf = _mu(p[L.MU_LATERAL], p, 0.5 * nf0)
         fx_front = resist + (nf0 - wf * fy / muyf) / b
         if fx_front < fx:
@@ -302,7 +481,14 @@ def traction_force_limit(fy, nb, fz, p, transfer_gain, resist):
     return fx
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FASTMATH)
+def traction_force_limit(fy, nb, fz, p, transfer_gain, resist):
+    """Largest traction force of the driven rear axle [N] (the demand-free form of
+    :func:`traction_force`, for checks and reports)."""
+    return traction_force(math.inf, fy, nb, fz, p, transfer_gain, resist)
+
+
+@njit(cache=True, fastmath=FASTMATH)
 def transfer_gains(p, meq_tab):
     """Load-transfer gain B per gear [-], see :func:`load_transfer_gain`."""
     out = np.empty(meq_tab.shape[0])
@@ -311,16 +497,32 @@ def transfer_gains(p, meq_tab):
     return out
 
 
-@njit(cache=True)
-def cornering_limits(road, p, cla_tab, out_segment_limit, out_node_cap):
+@njit(cache=True, fastmath=FASTMATH)
+def cornering_limits(road, p, cla_tab, cda_tab, out_segment_limit, out_node_cap):
     """Fill the per-segment cornering speed and the node speed caps [m/s].
 
     A node's cap is the lower of the limits of the two segments it joins.
     """
     n = road.shape[1]
-    guess = -1.0
+    # Straight segments first (one check each); the corners are then solved in
+    # order of curvature so that each starts from a close neighbour's solution.
+    bound = p[L.SPEED_BOUND]
+    corners = np.empty(n, dtype=np.int64)
+    key = np.empty(n)
+    nc = 0
     for i in range(n):
-        v = max_cornering_speed(road, i, p, cla_tab, guess)
+        if cornering_margin(bound, road, i, p, cla_tab) >= 0.0:
+            out_segment_limit[i] = bound
+        else:
+            corners[nc] = i
+            key[nc] = abs(road[KAPPA_LAT, i]) + 1e-3 * abs(road[LATERAL_G, i])
+            nc += 1
+    order = np.argsort(key[:nc])
+    guess = -1.0
+    memo = np.zeros(3)
+    for j in range(nc):
+        i = corners[order[j]]
+        v = max_cornering_speed(road, i, p, cla_tab, cda_tab, guess, memo)
         out_segment_limit[i] = v
         guess = v
     for i in range(n):
@@ -330,9 +532,14 @@ def cornering_limits(road, p, cla_tab, out_segment_limit, out_node_cap):
     out_node_cap[n] = out_node_cap[0]
 
 
-@njit(cache=True)
-def braking_envelope(ds, road, p, cla_tab, cda_tab, total_ratios, meq_tab, node_cap, out_vb):
-    """Reverse braking lap: the periodic braking envelope on nodes [m/s]."""
+@njit(cache=True, fastmath=FASTMATH)
+def braking_envelope(ds, road, p, cla_tab, cda_tab, total_ratios, meq_tab, node_cap, out_vb,
+                     out_eval):
+    """Reverse braking lap: the periodic braking envelope on nodes [m/s].
+
+    ``out_eval`` receives, per segment, the speed at which its braking forces
+    were evaluated [m/s] (the extrapolated mid speed of the segment).
+    """
     n = road.shape[1]
     k = 0
     for i in range(n):
@@ -343,33 +550,156 @@ def braking_envelope(ds, road, p, cla_tab, cda_tab, total_ratios, meq_tab, node_
     radius = p[L.WHEEL_RADIUS]
     down = p[L.DOWNSHIFT_SPEED]
     two_ds_inv_meq = 2.0 * ds / meq_tab
+    dv_prev = 0.0
     for step in range(1, n + 1):
         i = k - step          # segment i runs from node i to node i+1
         if i < 0:
             i += n
         v = vb_next
-        g = braking_gear(v, total_ratios, radius, down)
-        fy, nb, fz, fd, fr, fg = _forces(v, road, i, p, cla_tab, cda_tab)
+        # forces at the segment's mid speed, extrapolated from the last step
+        # (second order where the braking is smooth, plain explicit after a cap)
+        ve = v + 0.5 * dv_prev
+        g = braking_gear(ve, total_ratios, radius, down)
+        fy, nb, fz, fd, fr, fg = _forces(ve, road, i, p, cla_tab, cda_tab)
         fb = braking_force_limit(fy, nb, fz, p)
+        out_eval[i] = ve
         v2 = v * v + (fb + fd + fr + fg) * two_ds_inv_meq[g]
         vi = math.sqrt(v2) if v2 > MIN_SPEED * MIN_SPEED else MIN_SPEED
         if vi > node_cap[i]:
             vi = node_cap[i]
+            dv_prev = 0.0
+        else:
+            dv_prev = vi - v
         out_vb[i] = vi
         vb_next = vi
     out_vb[n] = out_vb[0]
 
 
-@njit(cache=True)
-def traction_pass(ds, road, p, cla_tab, cda_tab, torque_tab, total_ratios, meq_tab, extra_force,
-                  vb, v_start, join_clamped,
-                  out_v, out_gear, out_fx, out_favail, out_resist, out_mode, out_clamped):
-    """Forward traction pass merged with the braking envelope.
+@njit(cache=True, inline="always", fastmath=FASTMATH)
+def _electrical_efficiency(kp, eff_tab, motor_omega):
+    """Motor-generator and controller efficiency at a motor speed [-]."""
+    return interp_uniform(motor_omega, kp[L.K_EFF_W0], kp[L.K_EFF_DW], eff_tab)
 
-    Runs from node 0 at ``v_start`` [m/s]. When ``join_clamped`` is given
-    (length N+1, from an earlier pass), it stops at the first node where both
-    this pass and that one sit on the envelope, since from there they are the
-    same; pass an empty array to run the whole lap.
+
+@njit(cache=True, inline="always", fastmath=FASTMATH)
+def _kers_machine(v, g, w_engine, p, kp, total_ratios, energy, deploy):
+    """KERS machine state at speed ``v``: wheel force limit [N] and efficiencies.
+
+    Returns
+    -------
+    force : float
+        Largest wheel force of the machine (motor limits or CVT range) [N].
+    motor_omega : float
+        Motor speed (flywheel: CVT input speed) [rad/s].
+    eta_t : float
+        Transmission efficiency between shaft and wheels [-].
+    """
+    radius = p[L.WHEEL_RADIUS]
+    eta_t = kp[L.K_TRANS_EFF]
+    if kp[L.K_POSITION] == 0.0:          # E1: turns with the engine, through the gearbox
+        omega_m = w_engine * kp[L.K_RATIO]
+        per_torque = kp[L.K_RATIO] * total_ratios[g] / radius
+        eta_t = eta_t * p[L.EFFICIENCY]
+    else:
+        omega_m = v * kp[L.K_RATIO] / radius
+        per_torque = kp[L.K_RATIO] / radius
+    if kp[L.K_TYPE] == 0.0:
+        f = motor_wheel_force_limit(omega_m, per_torque, kp[L.K_MAX_POWER], kp[L.K_MAX_TORQUE],
+                                    kp[L.K_MAX_SPEED], eta_t, deploy)
+    else:
+        w_fly = flywheel_speed(energy, kp[L.K_FLY_INERTIA])
+        if not cvt_can_transfer(w_fly, omega_m, kp[L.K_CVT_RMIN], kp[L.K_CVT_RMAX]):
+            f = 0.0
+        else:
+            power = kp[L.K_MAX_POWER] * (eta_t if deploy else 1.0 / eta_t)
+            f = power / v if v > 0.0 else 0.0
+    return f, omega_m, eta_t
+
+
+@njit(cache=True, inline="always", fastmath=FASTMATH)
+def _rule_power_at_wheels(kp, eta_t, deploy):
+    """The rule power limit expressed at the wheels [W]."""
+    if kp[L.R_POWER_AT_MOTOR] == 1.0:
+        return kp[L.R_POWER] * (eta_t if deploy else 1.0 / eta_t)
+    return kp[L.R_POWER]
+
+
+@njit(cache=True, inline="always", fastmath=FASTMATH)
+def _store_loss(kp, energy, terminal_power):
+    """Store loss power [W] at a terminal power: I²R for a supercapacitor."""
+    if kp[L.K_TYPE] == 0.0:
+        return supercapacitor_loss(terminal_power,
+                                   supercapacitor_voltage(energy, kp[L.K_CAPACITANCE]),
+                                   kp[L.K_RESISTANCE])
+    return 0.0
+
+
+@njit(cache=True, inline="always", fastmath=FASTMATH)
+def _spin_loss(kp, energy):
+    """Flywheel spin-loss power [W] (0 for an electrical store)."""
+    if kp[L.K_TYPE] == 1.0:
+        return flywheel_spin_loss(flywheel_speed(energy, kp[L.K_FLY_INERTIA]), kp[L.K_FLY_LOSS_A],
+                                  kp[L.K_FLY_LOSS_B])
+    return 0.0
+
+
+@njit(cache=True, inline="always", fastmath=FASTMATH)
+def _rear_braking_capacity(fy, nb, fz, p, meq, brake_force, resist):
+    """Rear axle friction limit while braking with ``brake_force`` [N].
+
+    The deceleration moves load forward: N_r = N_r0 − m a h / L.
+    """
+    wf = p[L.FRONT_WEIGHT]
+    nr = axle_normal_load(nb, fz, 1.0 - wf, 1.0 - p[L.AERO_FRONT])
+    nr -= p[L.MASS] * (brake_force + resist) / meq * p[L.CG_HEIGHT] / p[L.WHEELBASE]
+    if nr <= 0.0:
+        return 0.0
+    mu_y = _mu(p[L.MU_LATERAL], p, 0.5 * nr)
+    fyr = (1.0 - wf) * fy
+    r = (mu_y * nr) ** 2 - fyr * fyr
+    return p[L.BRAKE_TO_LATERAL] * math.sqrt(r) if r > 0.0 else 0.0
+
+
+@njit(cache=True, inline="always", fastmath=FASTMATH)
+def _engine_brake_force(v, g, p, ebrake_tab, total_ratios):
+    """Closed-throttle engine braking at the wheels [N] in gear ``g``."""
+    radius = p[L.WHEEL_RADIUS]
+    w = v * total_ratios[g] / radius
+    torque = interp_uniform(w, p[L.ENGINE_W0], p[L.ENGINE_DW], ebrake_tab)
+    return torque * total_ratios[g] / (radius * p[L.EFFICIENCY])
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def forward_pass(ds, road, p, cla_tab, cda_tab, torque_tab, ebrake_tab, total_ratios, meq_tab,
+                 extra_force, vb, vb_eval, v_start, join_clamped,
+                 kp, eff_tab, cap_tab, request, budget_zone, budget, state,
+                 out_v, out_gear, out_fx, out_favail, out_resist, out_mode, out_clamped,
+                 out_eval, out_kers, out_store, out_ebrake, out_front, out_rear, out_rear_cap):
+    """Forward traction pass merged with the braking envelope, with optional KERS.
+
+    Forces are evaluated at the segment's mid speed extrapolated from the
+    previous step while the car accelerates in one gear, at its entry speed at
+    a zone start or after a shift, and, on braking segments, at the speed the
+    reverse braking lap used (``vb_eval``), so that braking there is exactly at
+    the friction limit; ``out_eval`` records that speed per segment [m/s].
+
+    Runs from node 0 at ``v_start`` [m/s]. Without KERS (``kp[K_ON] == 0``)
+    and when ``join_clamped`` is given (length N+1, from an earlier pass), it
+    stops at the first node where both this pass and that one sit on the
+    envelope, since from there they are the same; pass an empty array to run
+    the whole lap.
+
+    With KERS this is the fifth pass of SAE 2008-01-2964: in traction the KERS
+    force is added to the engine's, limited by the rules (power at its point of
+    measurement, release per lap), a speed-dependent power cap, the machine
+    (torque, power and speed; the CVT range for a flywheel), the store's
+    energy, the deployment plan (``request`` [W at the wheels] per segment and
+    energy budgets per zone), and the rear tyres' grip; KERS is used first
+    and the engine fills the rest. In braking the braking-system model splits
+    the tyre force into engine braking, KERS harvesting (rear axle only, within
+    its friction limit, the rules and the store's room) and the friction brakes
+    (front and rear by the brake balance). ``state`` holds the store energy
+    [J], the energy released and recovered this lap [J]; it is updated.
 
     Returns
     -------
@@ -386,82 +716,259 @@ def traction_pass(ds, road, p, cla_tab, cda_tab, torque_tab, total_ratios, meq_t
     down = p[L.DOWNSHIFT_SPEED]
     w0 = p[L.ENGINE_W0]
     dw = p[L.ENGINE_DW]
+    kers = kp[L.K_ON] == 1.0
+    energy = state[L.S_ENERGY]
+    released = state[L.S_RELEASED]
+    recovered = state[L.S_RECOVERED]
+    e_max = kp[L.K_E_MAX]
+    e_min = kp[L.K_E_MIN]
+    release_at_store = kp[L.R_RELEASE_AT_STORE] == 1.0
+    recovery_at_store = kp[L.R_RECOVERY_AT_STORE] == 1.0
+    n_zones = budget.shape[0]
+    zone_spent = np.zeros(n_zones)
     v = v_start if v_start < vb[0] else vb[0]
     if v < MIN_SPEED:
         v = MIN_SPEED
     out_v[0] = v
     out_clamped[0] = 1 if v >= vb[0] else 0
+    if kers:
+        out_store[0] = energy
     fresh = True
     g = 0
     timer = 0.0
-    check_join = join_clamped.shape[0] == n + 1
+    check_join = join_clamped.shape[0] == n + 1 and not kers
     two_ds = 2.0 * ds
     gains = transfer_gains(p, meq_tab)
+    w = 0.0
+    dv_prev = 0.0
     for i in range(n):
-        fy, nb, fz, fd, fr, fg = _forces(v, road, i, p, cla_tab, cda_tab)
+        # forces at the segment's mid speed, extrapolated from the last step while
+        # the car accelerates smoothly in one gear (second order); at a zone start,
+        # after a shift or on the envelope, at the entry speed (first order)
+        ve = v + 0.5 * dv_prev
+        fy, nb, fz, fd, fr, fg = _forces(ve, road, i, p, cla_tab, cda_tab)
         resist = fd + fr + fg
         vcap = vb[i + 1]
         # quick test: if even coasting overshoots the envelope, this segment brakes
         gb = braking_gear(v, total_ratios, radius, down) if fresh else g
         v2_coast = v * v - two_ds * resist / meq_tab[gb]
+        kforce = 0.0
+        e_draw = 0.0
+        shifted = False
+        g_next = g
+        timer_next = 0.0
         if fresh and v2_coast >= vcap * vcap:
             g = gb
             meq = meq_tab[g]
-            fx = meq * (vcap * vcap - v * v) / two_ds + resist
-            out_v[i + 1] = vcap
-            out_gear[i] = g
-            out_fx[i] = fx
-            out_favail[i] = 0.0
-            out_resist[i] = resist
-            out_mode[i] = L.MODE_BRAKING if fx < 0.0 else L.MODE_COAST
-            out_clamped[i + 1] = 1
-            v = vcap
-            if check_join and join_clamped[i + 1] == 1:
-                return i + 1
-            continue
-        if fresh:
-            g = best_gear(v, total_ratios, radius, rev, launch, eta, w0, dw, torque_tab)
-            timer = 0.0
-        meq = meq_tab[g]
-        w = clutch_engine_speed(v, total_ratios[g], radius, launch, g == 0)
-        if w >= rev:
-            favail = 0.0
-        else:
-            favail = tractive_force(full_load_torque(w, w0, dw, torque_tab), total_ratios[g], eta,
-                                    radius)
-        if timer > 0.0:
-            dt_est = ds / v
-            favail *= 1.0 - timer / dt_est if timer < dt_est else 0.0
-        fgrip = traction_force_limit(fy, nb, fz, p, gains[g], resist)
-        ftrac = favail + extra_force[i]
-        fx = ftrac if ftrac < fgrip else fgrip
-        v2 = v * v + two_ds * (fx - resist) / meq
-        vn = math.sqrt(v2) if v2 > MIN_SPEED * MIN_SPEED else MIN_SPEED
-        mode = L.MODE_TRACTION
-        if vn >= vcap:
             vn = vcap
-            fx = meq * (vn * vn - v * v) / two_ds + resist
+            fx = meq * (vcap * vcap - v * v) / two_ds + resist
+            favail = 0.0
+            mode = L.MODE_COAST
             if fx < 0.0:
-                g = braking_gear(v, total_ratios, radius, down)
-                meq = meq_tab[g]
-                fx = meq * (vn * vn - v * v) / two_ds + resist
                 mode = L.MODE_BRAKING
+                ve = vb_eval[i]
+                fy, nb, fz, fd, fr, fg = _forces(ve, road, i, p, cla_tab, cda_tab)
+                resist = fd + fr + fg
+                g = braking_gear(ve, total_ratios, radius, down)
+                meq = meq_tab[g]
+                fx = meq * (vcap * vcap - v * v) / two_ds + resist
             out_clamped[i + 1] = 1
-            fresh = True
         else:
-            out_clamped[i + 1] = 0
-            fresh = False
-            if fx <= 0.0:
-                mode = L.MODE_COAST
+            if fresh:
+                g = best_gear(v, total_ratios, radius, rev, up, launch, eta, w0, dw, torque_tab)
+                timer = 0.0
+            meq = meq_tab[g]
+            w = clutch_engine_speed(v, total_ratios[g], radius, launch, g == 0)
+            if w >= rev:
+                favail = 0.0     # the limiter cuts at the segment's entry speed
+            else:
+                we = clutch_engine_speed(ve, total_ratios[g], radius, launch, g == 0)
+                favail = tractive_force(full_load_torque(we if we < rev else rev, w0, dw,
+                                                         torque_tab),
+                                        total_ratios[g], eta, radius)
+            share = 1.0
+            if timer > 0.0:
+                dt_est = ds / v
+                share = 1.0 - timer / dt_est if timer < dt_est else 0.0
+                favail *= share
+            ftrac = favail + extra_force[i]
+            if kers and request[i] > 0.0:
+                fk, omega_m, eta_t = _kers_machine(v, g, w, p, kp, total_ratios, energy, True)
+                if kp[L.K_POSITION] == 0.0:
+                    fk *= share                    # E1 torque is interrupted by shifts
+                eta_all = eta_t * _electrical_efficiency(kp, eff_tab, omega_m)
+                p_w = _rule_power_at_wheels(kp, eta_t, True)
+                p_cap = interp_uniform(v, kp[L.R_CAP_V0], kp[L.R_CAP_DV], cap_tab)
+                if p_cap < p_w:
+                    p_w = p_cap
+                if request[i] < p_w:
+                    p_w = request[i]
+                # energy caps for this segment, as wheel work F ds [J]
+                e_cap = (energy - e_min) * eta_all
+                rem = kp[L.R_RELEASE] - released
+                if rem < 0.0:
+                    rem = 0.0
+                rem_w = rem * eta_all if release_at_store else rem
+                if rem_w < e_cap:
+                    e_cap = rem_w
+                z = budget_zone[i]
+                if z >= 0:
+                    zr = budget[z] - zone_spent[z]
+                    zr_w = zr * eta_all if release_at_store else zr
+                    if zr_w < e_cap:
+                        e_cap = zr_w
+                if e_cap < 0.0:
+                    e_cap = 0.0
+                fe_cap = e_cap / ds
+                if fe_cap < fk:
+                    fk = fe_cap
+                # power at the wheels over the segment, F (v + v_next) / 2 <= P: predict
+                # v_next with F = P / v, then correct with the predicted mean speed
+                fp = p_w / v
+                if fp < fk:
+                    tot = traction_force(ftrac + fp, fy, nb, fz, p, gains[g], resist)
+                    v2p = v * v + two_ds * (tot - resist) / meq
+                    vnp = math.sqrt(v2p) if v2p > v * v else v
+                    fp = 2.0 * p_w / (v + vnp)
+                    if fp < fk:
+                        fk = fp
+                kforce = fk if fk > 0.0 else 0.0
+            fx = traction_force(ftrac + kforce, fy, nb, fz, p, gains[g], resist)
+            if kforce > fx:
+                kforce = fx if fx > 0.0 else 0.0
+            v2 = v * v + two_ds * (fx - resist) / meq
+            vn = math.sqrt(v2) if v2 > MIN_SPEED * MIN_SPEED else MIN_SPEED
+            mode = L.MODE_TRACTION
+            shifted = False
+            if timer <= 0.0 and g < ng - 1 and vn < vcap:
+                # upshift at the point of the segment where the engine reaches the
+                # upshift speed: the torque is cut from there for the shift time
+                v_up = up * radius / total_ratios[g]
+                if v < v_up <= vn:
+                    frac = (v_up * v_up - v * v) / (vn * vn - v * v)
+                    t_after = two_ds * (1.0 - frac) / (v_up + vn)
+                    cut = p[L.SHIFT_TIME] / t_after if t_after > p[L.SHIFT_TIME] else 1.0
+                    fe_used = fx - extra_force[i] - kforce
+                    if fe_used > 0.0:
+                        removed = fe_used * (1.0 - frac) * cut
+                        fx -= removed
+                        favail -= removed
+                        v2 = v * v + two_ds * (fx - resist) / meq
+                        vn = math.sqrt(v2) if v2 > MIN_SPEED * MIN_SPEED else MIN_SPEED
+                    g_next = g + 1
+                    timer_next = p[L.SHIFT_TIME] - t_after if t_after < p[L.SHIFT_TIME] else 0.0
+                    shifted = True
+            if vn >= vcap:
+                vn = vcap
+                fx = meq * (vn * vn - v * v) / two_ds + resist
+                if fx < 0.0:
+                    ve = vb_eval[i]
+                    fy, nb, fz, fd, fr, fg = _forces(ve, road, i, p, cla_tab, cda_tab)
+                    resist = fd + fr + fg
+                    g = braking_gear(ve, total_ratios, radius, down)
+                    meq = meq_tab[g]
+                    fx = meq * (vn * vn - v * v) / two_ds + resist
+                    mode = L.MODE_BRAKING
+                    kforce = 0.0
+                elif kforce > fx:
+                    kforce = fx
+                out_clamped[i + 1] = 1
+                fresh = True
+            else:
+                out_clamped[i + 1] = 0
+                fresh = False
+                if fx <= 0.0:
+                    mode = L.MODE_COAST
+        dt = two_ds / (v + vn)
+        if kers:
+            if kforce > 0.0:
+                # deploy accounting: wheel work F ds; terminal energy F ds / (η_t η_e)
+                _, omega_m, eta_t = _kers_machine(v, g, w, p, kp, total_ratios, energy, True)
+                eta_all = eta_t * _electrical_efficiency(kp, eff_tab, omega_m)
+                work = kforce * ds
+                terminal = work / eta_all
+                loss = _store_loss(kp, energy, terminal / dt) * dt
+                if terminal + loss > energy - e_min and terminal + loss > 0.0:
+                    scale = (energy - e_min) / (terminal + loss)
+                    if scale < 0.0:
+                        scale = 0.0
+                    # keep the store within its window: the step is rerun with less KERS
+                    kforce *= scale
+                    fx = fx - work / ds * (1.0 - scale)
+                    v2 = v * v + two_ds * (fx - resist) / meq
+                    vn = math.sqrt(v2) if v2 > MIN_SPEED * MIN_SPEED else MIN_SPEED
+                    if vn > vcap:
+                        vn = vcap
+                    dt = two_ds / (v + vn)
+                    work = kforce * ds
+                    terminal = work / eta_all
+                    loss = _store_loss(kp, energy, terminal / dt) * dt
+                e_draw = terminal + loss
+                energy -= e_draw
+                released += terminal if release_at_store else work
+                z = budget_zone[i]
+                if z >= 0:
+                    zone_spent[z] += terminal if release_at_store else work
+                out_kers[i] = kforce
+            elif mode == L.MODE_BRAKING:
+                fb = -fx
+                fe = _engine_brake_force(ve, g, p, ebrake_tab, total_ratios)
+                fh, omega_m, eta_t = _kers_machine(ve, g, ve * total_ratios[g] / radius, p, kp,
+                                                   total_ratios, energy, False)
+                eta_all = eta_t * _electrical_efficiency(kp, eff_tab, omega_m)
+                p_w = _rule_power_at_wheels(kp, eta_t, False)
+                if p_w / v < fh:       # at the entry (highest) speed of the segment
+                    fh = p_w / v
+                room = (e_max - energy) / (eta_all * ds)
+                if room < fh:
+                    fh = room
+                rem = kp[L.R_RECOVERY] - recovered
+                rem_f = rem / (eta_all * ds) if recovery_at_store else rem / ds
+                if rem_f < fh:
+                    fh = rem_f
+                if fh < 0.0:
+                    fh = 0.0
+                cap_r = _rear_braking_capacity(fy, nb, fz, p, meq, fb, resist)
+                e_f, h_f, front, rear = braking_split(fb, fe, fh, p[L.BRAKE_FRONT], cap_r,
+                                                     kp[L.K_ENFORCE_REAR] == 1.0)
+                work = h_f * ds
+                terminal = work * eta_all
+                loss = _store_loss(kp, energy, terminal / dt) * dt
+                gain = terminal - loss
+                if gain > 0.0:
+                    energy += gain
+                recovered += terminal if recovery_at_store else work
+                out_kers[i] = -h_f
+                out_ebrake[i] = e_f
+                out_front[i] = front
+                out_rear[i] = rear
+                out_rear_cap[i] = cap_r
+            else:
+                out_kers[i] = 0.0
+            if mode != L.MODE_BRAKING:
+                out_ebrake[i] = 0.0
+                out_front[i] = 0.0
+                out_rear[i] = 0.0
+                out_rear_cap[i] = 0.0
+            spin = _spin_loss(kp, energy) * dt
+            energy -= spin
+            if energy < 0.0:
+                energy = 0.0
+            out_store[i + 1] = energy
         out_v[i + 1] = vn
+        out_eval[i] = ve
         out_gear[i] = g
         out_fx[i] = fx
         out_favail[i] = favail
         out_resist[i] = resist
         out_mode[i] = mode
-        if not fresh:
+        if not fresh and shifted:
+            out_gear[i] = g
+            g = g_next
+            timer = timer_next
+        elif not fresh:
             if timer > 0.0:
-                timer -= two_ds / (v + vn)
+                timer -= dt
                 if timer < 0.0:
                     timer = 0.0
             if timer <= 0.0:
@@ -472,18 +979,34 @@ def traction_pass(ds, road, p, cla_tab, cda_tab, torque_tab, total_ratios, meq_t
                 elif wn < down and g > 0:
                     g -= 1
                     timer = p[L.SHIFT_TIME]
+        dv_prev = vn - v if (not fresh and not shifted and mode == L.MODE_TRACTION
+                             and g == out_gear[i]) else 0.0
         v = vn
         if check_join and fresh and join_clamped[i + 1] == 1:
+            state[L.S_ENERGY] = energy
+            state[L.S_RELEASED] = released
+            state[L.S_RECOVERED] = recovered
             return i + 1
+    state[L.S_ENERGY] = energy
+    state[L.S_RELEASED] = released
+    state[L.S_RECOVERED] = recovered
     return n
 
 
-@njit(cache=True)
-def simulate_lap_kernel(ds, road, p, cla_tab, cda_tab, torque_tab, total_ratios, meq_tab,
-                        extra_force, standing_start,
+@njit(cache=True, fastmath=FASTMATH)
+def no_kers():
+    """Placeholder KERS arguments for a lap without KERS."""
+    kp = np.zeros(L.N_KERS_PARAMS)
+    return (kp, np.ones(2), np.full(2, np.inf), np.empty(0), np.empty(0, dtype=np.int64),
+            np.empty(0), np.zeros(L.N_STATE))
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def simulate_lap_kernel(ds, road, p, cla_tab, cda_tab, torque_tab, ebrake_tab, total_ratios,
+                        meq_tab, extra_force, standing_start, kp,
                         out_v, out_gear, out_fx, out_favail, out_resist, out_mode,
-                        out_segment_limit, out_vb, work_clamped):
-    """Run the lap passes and fill the merged lap's node speeds and segment forces.
+                        out_segment_limit, out_vb, out_vb_eval, out_eval, work_clamped):
+    """Run the four passes of a lap without KERS and fill the merged lap.
 
     Parameters
     ----------
@@ -491,23 +1014,26 @@ def simulate_lap_kernel(ds, road, p, cla_tab, cda_tab, torque_tab, total_ratios,
         Segment length [m].
     road : ndarray, shape (5, N)
         Road factors from :func:`road_factor_array`.
-    p : ndarray
-        Parameter vector, see :mod:`hybridlap.solver.layout`.
+    p : tuple
+        Parameters, see :mod:`hybridlap.solver.layout`.
     cla_tab, cda_tab : ndarray
         C_L A and C_D A on the aero speed grid [m²].
-    torque_tab : ndarray
-        Full-load engine torque on the engine speed grid [N·m].
+    torque_tab, ebrake_tab : ndarray
+        Full-load and engine-braking torque on the engine speed grid [N·m].
     total_ratios, meq_tab : ndarray, shape (n_gears,)
         Overall ratio [-] and equivalent mass [kg] per gear.
     extra_force : ndarray, shape (N,)
-        Extra traction force per segment [N] (KERS), zeros for none.
+        Extra traction force per segment [N], zeros for none.
     standing_start : bool
         Return the standing lap instead of the flying lap.
+    kp : tuple
+        KERS parameters with ``K_ON = 0`` (see :func:`no_kers`).
     out_* : ndarray
         Filled in place: node speed (N+1) [m/s]; per segment gear, tyre
         longitudinal force [N] (> 0 traction, < 0 braking), available engine
         force [N], resistance [N], mode; cornering limit [m/s]; braking
-        envelope (N+1) [m/s].
+        envelope (N+1) [m/s]; the speeds at which the braking lap and the
+        merged lap evaluated each segment's forces [m/s].
     work_clamped : ndarray of int8, shape (2, N+1)
         Scratch space.
 
@@ -518,13 +1044,17 @@ def simulate_lap_kernel(ds, road, p, cla_tab, cda_tab, torque_tab, total_ratios,
     """
     n = road.shape[1]
     node_cap = np.empty(n + 1)
-    cornering_limits(road, p, cla_tab, out_segment_limit, node_cap)
-    braking_envelope(ds, road, p, cla_tab, cda_tab, total_ratios, meq_tab, node_cap, out_vb)
+    cornering_limits(road, p, cla_tab, cda_tab, out_segment_limit, node_cap)
+    braking_envelope(ds, road, p, cla_tab, cda_tab, total_ratios, meq_tab, node_cap, out_vb,
+                     out_vb_eval)
+    _, eff, cap, req, bz, bud, state = no_kers()
+    empty = np.empty(0)
     no_join = np.empty(0, dtype=np.int8)
     stand = work_clamped[0]
-    traction_pass(ds, road, p, cla_tab, cda_tab, torque_tab, total_ratios, meq_tab, extra_force,
-                  out_vb, 0.0, no_join, out_v, out_gear, out_fx, out_favail, out_resist,
-                  out_mode, stand)
+    forward_pass(ds, road, p, cla_tab, cda_tab, torque_tab, ebrake_tab, total_ratios, meq_tab,
+                 extra_force, out_vb, out_vb_eval, 0.0, no_join, kp, eff, cap, req, bz, bud,
+                 state, out_v, out_gear, out_fx, out_favail, out_resist, out_mode, stand,
+                 out_eval, empty, empty, empty, empty, empty, empty)
     if standing_start:
         return 0
     fly = work_clamped[1]
@@ -532,9 +1062,10 @@ def simulate_lap_kernel(ds, road, p, cla_tab, cda_tab, torque_tab, total_ratios,
     for _ in range(200):
         v0 = out_v[n]
         passes += 1
-        traction_pass(ds, road, p, cla_tab, cda_tab, torque_tab, total_ratios, meq_tab,
-                      extra_force, out_vb, v0, stand, out_v, out_gear, out_fx, out_favail,
-                      out_resist, out_mode, fly)
+        forward_pass(ds, road, p, cla_tab, cda_tab, torque_tab, ebrake_tab, total_ratios,
+                     meq_tab, extra_force, out_vb, out_vb_eval, v0, stand, kp, eff, cap, req, bz,
+                     bud, state, out_v, out_gear, out_fx, out_favail, out_resist, out_mode, fly,
+                     out_eval, empty, empty, empty, empty, empty, empty)
         if abs(out_v[n] - out_v[0]) <= 1e-9 * (1.0 + out_v[0]):
             break
         for j in range(n + 1):
@@ -542,7 +1073,73 @@ def simulate_lap_kernel(ds, road, p, cla_tab, cda_tab, torque_tab, total_ratios,
     return passes
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FASTMATH)
+def kers_lap_kernel(ds, road, p, cla_tab, cda_tab, torque_tab, ebrake_tab, total_ratios,
+                    meq_tab, extra_force, vb, vb_eval, v_start, periodic, kp, eff_tab, cap_tab,
+                    request, budget_zone, budget, state,
+                    out_v, out_gear, out_fx, out_favail, out_resist, out_mode, work_clamped,
+                    out_eval, out_kers, out_store, out_ebrake, out_front, out_rear,
+                    out_rear_cap):
+    """The fifth pass: the lap with KERS, from the braking envelope of the merged lap.
+
+    Starts at ``v_start`` [m/s] (the merged lap's start speed) with the store
+    state in ``state``; when ``periodic`` (a flying lap) it repeats the pass
+    from the speed it ended with until the lap ends at the speed it started
+    with. ``state`` is reset to its
+    initial value before each repeat and holds the end-of-lap state on return.
+
+    Returns
+    -------
+    int
+        Number of passes run.
+    """
+    n = road.shape[1]
+    no_join = np.empty(0, dtype=np.int8)
+    initial = state.copy()
+    v0 = v_start
+    passes = 0
+    for _ in range(50):
+        passes += 1
+        state[:] = initial
+        forward_pass(ds, road, p, cla_tab, cda_tab, torque_tab, ebrake_tab, total_ratios,
+                     meq_tab, extra_force, vb, vb_eval, v0, no_join, kp, eff_tab, cap_tab,
+                     request, budget_zone, budget, state, out_v, out_gear, out_fx, out_favail,
+                     out_resist, out_mode, work_clamped, out_eval, out_kers, out_store,
+                     out_ebrake, out_front, out_rear, out_rear_cap)
+        if not periodic or abs(out_v[n] - out_v[0]) <= 1e-9 * (1.0 + out_v[0]):
+            break
+        v0 = out_v[n]
+    return passes
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def braking_channels(ds, road, p, cla_tab, cda_tab, ebrake_tab, total_ratios, meq_tab, v, gear,
+                     fx, mode, out_ebrake, out_front, out_rear, out_rear_cap):
+    """The braking-system split of a lap without KERS (engine braking and friction brakes).
+
+    ``v`` is the per-segment speed at which the lap evaluated its forces [m/s].
+    """
+    n = road.shape[1]
+    for i in range(n):
+        if mode[i] != L.MODE_BRAKING:
+            out_ebrake[i] = 0.0
+            out_front[i] = 0.0
+            out_rear[i] = 0.0
+            out_rear_cap[i] = 0.0
+            continue
+        fy, nb, fz, fd, fr, fg = _forces(v[i], road, i, p, cla_tab, cda_tab)
+        fb = -fx[i]
+        g = gear[i]
+        fe = _engine_brake_force(v[i], g, p, ebrake_tab, total_ratios)
+        cap_r = _rear_braking_capacity(fy, nb, fz, p, meq_tab[g], fb, fd + fr + fg)
+        e_f, _, front, rear = braking_split(fb, fe, 0.0, p[L.BRAKE_FRONT], cap_r, False)
+        out_ebrake[i] = e_f
+        out_front[i] = front
+        out_rear[i] = rear
+        out_rear_cap[i] = cap_r
+
+
+@njit(cache=True, fastmath=FASTMATH)
 def lap_channels(ds, road, p, fuel_tab, total_ratios, extra_force, v, gear, fx, favail,
                  out_dt, out_ax, out_ay, out_omega, out_torque, out_throttle, out_fuel_flow):
     """Derive the time step, accelerations, engine operating point and fuel flow.
@@ -584,5 +1181,5 @@ def lap_channels(ds, road, p, fuel_tab, total_ratios, extra_force, v, gear, fx, 
     return lap_time, fuel
 
 
-__all__ = ["simulate_lap_kernel", "lap_channels", "max_cornering_speed", "cornering_margin",
+__all__ = ["simulate_lap_kernel", "kers_lap_kernel", "braking_channels", "no_kers", "lap_channels", "max_cornering_speed", "cornering_margin",
            "braking_force_limit", "traction_force_limit", "road_factor_array", "GRAVITY"]

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import logging
 import weakref
+from pathlib import Path
 from dataclasses import dataclass, field
 from functools import cached_property
 
@@ -14,7 +15,10 @@ from ..exceptions import ConfigError, input_error
 from ..track import Track
 from ..vehicle import Car, CarArrays, pack_car
 from . import layout as L
-from .kernel import lap_channels, road_factor_array, simulate_lap_kernel
+from ..kers.pack import NO_KERS, KersArrays
+from ..kers.plan import DeploymentPlan, parse_plan, traction_zones
+from .kernel import (braking_channels, kers_lap_kernel, lap_channels, road_factor_array,
+                     simulate_lap_kernel)
 
 log = logging.getLogger("hybridlap")
 
@@ -31,6 +35,8 @@ class LapArrays:
     mode: np.ndarray           # MODE_BRAKING / MODE_COAST / MODE_TRACTION
     cornering_limit: np.ndarray  # segment cornering speed limit [m/s]
     braking_envelope: np.ndarray  # node braking envelope [m/s]
+    braking_eval_speed: np.ndarray  # segment speed at which the braking lap evaluated forces [m/s]
+    eval_speed: np.ndarray     # segment speed at which the lap evaluated its forces [m/s]
     dt: np.ndarray             # segment time [s]
     longitudinal_acceleration: np.ndarray  # [m/s²]
     lateral_acceleration: np.ndarray       # [m/s²]
@@ -73,40 +79,104 @@ def packed(car: Car, mass: float | None = None) -> CarArrays:
     return arrays
 
 
+def _lap_arrays(n: int) -> dict:
+    return {"v": np.empty(n + 1), "gear": np.empty(n, dtype=np.int64), "fx": np.empty(n),
+            "favail": np.empty(n), "resist": np.empty(n), "mode": np.empty(n, dtype=np.int8),
+            "eval": np.empty(n)}
+
+
+def _channels(arrays: CarArrays, track: Track, road: np.ndarray, p: tuple, o: dict,
+              extra_force: np.ndarray, vlim: np.ndarray, vb: np.ndarray, vbe: np.ndarray,
+              passes: int) -> LapArrays:
+    n = track.n_segments
+    dt, ax, ay, w, tq, thr, flow = (np.empty(n) for _ in range(7))
+    lap_time, fuel = lap_channels(track.step, road, p, arrays.fuel_flow, arrays.total_ratios,
+                                  extra_force, o["v"], o["gear"], o["fx"], o["favail"],
+                                  dt, ax, ay, w, tq, thr, flow)
+    return LapArrays(o["v"], o["gear"], o["fx"], o["favail"], o["resist"], o["mode"], vlim, vb,
+                     vbe, o["eval"], dt, ax, ay, w, tq, thr, flow, int(passes), float(lap_time),
+                     float(fuel))
+
+
 def run_kernel(arrays: CarArrays, track: Track, standing_start: bool = False,
                extra_force: np.ndarray | None = None) -> LapArrays:
-    """Run the lap kernel on packed car arrays; no validation (internal, fast path)."""
+    """Run the lap kernel (no KERS) on packed car arrays; no validation (fast path)."""
     n = track.n_segments
     if extra_force is None:
         extra_force = np.zeros(n)
-    v = np.empty(n + 1)
-    gear = np.empty(n, dtype=np.int64)
-    fx = np.empty(n)
-    favail = np.empty(n)
-    resist = np.empty(n)
-    mode = np.empty(n, dtype=np.int8)
+    o = _lap_arrays(n)
     vlim = np.empty(n)
     vb = np.empty(n + 1)
+    vbe = np.empty(n)
     work = np.empty((2, n + 1), dtype=np.int8)
-    ds = track.step
     road = road_factors_of(track)
-    p = tuple(arrays.p)    # a tuple lets numba keep the parameters in registers
-    passes = simulate_lap_kernel(ds, road, p,
-                                 arrays.lift_area, arrays.drag_area, arrays.torque,
-                                 arrays.total_ratios, arrays.equivalent_mass, extra_force,
-                                 standing_start, v, gear, fx, favail, resist, mode, vlim, vb, work)
-    dt = np.empty(n)
-    ax = np.empty(n)
-    ay = np.empty(n)
-    w = np.empty(n)
-    tq = np.empty(n)
-    thr = np.empty(n)
-    flow = np.empty(n)
-    lap_time, fuel = lap_channels(ds, road, p, arrays.fuel_flow,
-                                  arrays.total_ratios, extra_force, v, gear, fx, favail,
-                                  dt, ax, ay, w, tq, thr, flow)
-    return LapArrays(v, gear, fx, favail, resist, mode, vlim, vb, dt, ax, ay, w, tq, thr, flow,
-                     int(passes), float(lap_time), float(fuel))
+    p = arrays.params
+    passes = simulate_lap_kernel(track.step, road, p, arrays.lift_area, arrays.drag_area,
+                                 arrays.torque, arrays.braking_torque, arrays.total_ratios,
+                                 arrays.equivalent_mass, extra_force, standing_start, NO_KERS,
+                                 o["v"], o["gear"], o["fx"], o["favail"], o["resist"], o["mode"],
+                                 vlim, vb, vbe, o["eval"], work)
+    return _channels(arrays, track, road, p, o, extra_force, vlim, vb, vbe, passes)
+
+
+@dataclass
+class KersLapArrays:
+    """KERS channels of a lap (SI units); nodes N+1, segments N."""
+
+    kers_force: np.ndarray       # at the wheels [N]: > 0 deploying, < 0 harvesting
+    store_energy: np.ndarray     # absolute stored energy at the nodes [J]
+    engine_brake_force: np.ndarray  # [N]
+    friction_front: np.ndarray   # front friction brake force [N]
+    friction_rear: np.ndarray    # rear friction brake force [N]
+    rear_capacity: np.ndarray    # rear axle friction limit in braking segments [N]
+    released: float              # released this lap, at the rule's point [J]
+    recovered: float             # recovered this lap, at the rule's point [J]
+    passes: int
+
+
+def run_kers_kernel(arrays: CarArrays, track: Track, base: LapArrays, kers: KersArrays,
+                    request: np.ndarray, budget_zone: np.ndarray, budget: np.ndarray,
+                    initial_energy: float, extra_force: np.ndarray | None = None,
+                    periodic: bool = True) -> tuple[LapArrays, KersLapArrays]:
+    """The fifth pass (KERS) on a merged lap ``base`` of the same car; no validation."""
+    n = track.n_segments
+    if extra_force is None:
+        extra_force = np.zeros(n)
+    o = _lap_arrays(n)
+    work = np.empty(n + 1, dtype=np.int8)
+    k = {"kers": np.zeros(n), "store": np.empty(n + 1), "ebrake": np.zeros(n),
+         "front": np.zeros(n), "rear": np.zeros(n), "rear_cap": np.zeros(n)}
+    state = np.zeros(L.N_STATE)
+    state[L.S_ENERGY] = initial_energy
+    road = road_factors_of(track)
+    p = arrays.params
+    passes = kers_lap_kernel(track.step, road, p, arrays.lift_area, arrays.drag_area,
+                             arrays.torque, arrays.braking_torque, arrays.total_ratios,
+                             arrays.equivalent_mass, extra_force, base.braking_envelope,
+                             base.braking_eval_speed, float(base.speed[0]), periodic, kers.kp,
+                             kers.efficiency,
+                             kers.power_cap,
+                             request, budget_zone, budget, state,
+                             o["v"], o["gear"], o["fx"], o["favail"], o["resist"], o["mode"], work,
+                             o["eval"], k["kers"], k["store"], k["ebrake"], k["front"], k["rear"],
+                             k["rear_cap"])
+    deploy = extra_force + np.maximum(k["kers"], 0.0)
+    lap = _channels(arrays, track, road, p, o, deploy, base.cornering_limit,
+                    base.braking_envelope, base.braking_eval_speed, passes)
+    ka = KersLapArrays(k["kers"], k["store"], k["ebrake"], k["front"], k["rear"], k["rear_cap"],
+                       float(state[L.S_RELEASED]), float(state[L.S_RECOVERED]), int(passes))
+    return lap, ka
+
+
+def braking_split_of(arrays: CarArrays, track: Track, lap: LapArrays) -> KersLapArrays:
+    """Engine braking and front/rear friction brakes of a lap without KERS."""
+    n = track.n_segments
+    e, f, r, c = (np.zeros(n) for _ in range(4))
+    braking_channels(track.step, road_factors_of(track), arrays.params, arrays.lift_area,
+                     arrays.drag_area, arrays.braking_torque, arrays.total_ratios,
+                     arrays.equivalent_mass, lap.eval_speed, lap.gear, lap.force, lap.mode, e, f, r,
+                     c)
+    return KersLapArrays(np.zeros(n), np.zeros(n + 1), e, f, r, c, 0.0, 0.0, 0)
 
 
 def find_zones(mode: np.ndarray, distance: np.ndarray, speed: np.ndarray,
@@ -149,6 +219,17 @@ def find_zones(mode: np.ndarray, distance: np.ndarray, speed: np.ndarray,
 
 
 @dataclass
+class KersSetup:
+    """What a KERS lap was run with."""
+
+    layout: object               # ElectricLayout | FlywheelLayout
+    rules: object                # Rules
+    arrays: KersArrays
+    plan: DeploymentPlan
+    initial_energy: float        # [J]
+
+
+@dataclass
 class LapResult:
     """A simulated lap.
 
@@ -162,14 +243,26 @@ class LapResult:
         [s], one per sector of the track.
     arrays : LapArrays
         The raw kernel output.
+    kers : KersLapArrays
+        KERS and braking-system channels (engine braking and friction brakes
+        only, when no KERS is fitted).
+    setup : KersSetup or None
+        The KERS layout, rules and plan, when a KERS is fitted.
+    baseline : LapResult or None
+        With KERS: the same car (KERS mass included) with KERS switched off.
+    reference : LapResult or None
+        With KERS: the car without the KERS hardware.
     """
 
     car: Car
     track: Track
     standing_start: bool
     arrays: LapArrays
+    kers: KersLapArrays | None = None
+    setup: KersSetup | None = None
+    baseline: "LapResult | None" = None
+    reference: "LapResult | None" = None
     runtime: float = 0.0
-    extra: dict = field(default_factory=dict)
 
     @property
     def lap_time(self) -> float:
@@ -178,6 +271,10 @@ class LapResult:
     @property
     def fuel_used(self) -> float:
         return self.arrays.fuel_used
+
+    @property
+    def has_kers(self) -> bool:
+        return self.setup is not None
 
     @cached_property
     def time(self) -> np.ndarray:
@@ -212,6 +309,28 @@ class LapResult:
                           periodic=not self.standing_start)
 
     @cached_property
+    def braking(self) -> KersLapArrays:
+        """The braking-system channels (from the KERS pass, or computed for a lap without)."""
+        if self.kers is not None:
+            return self.kers
+        return braking_split_of(packed(self.car), self.track, self.arrays)
+
+    @property
+    def state_of_charge(self) -> np.ndarray | None:
+        """Store state of charge at the nodes [-], when a KERS is fitted."""
+        if self.setup is None:
+            return None
+        return self.setup.arrays.soc(self.kers.store_energy)
+
+    @property
+    def charge_sustaining(self) -> bool | None:
+        """Whether the store ends the lap at least as full as it started."""
+        if self.setup is None:
+            return None
+        e = self.kers.store_energy
+        return bool(e[-1] >= e[0] - 1e-9 * self.setup.arrays.usable_energy)
+
+    @cached_property
     def channels(self) -> pd.DataFrame:
         """One row per segment, values at the segment's start, SI units."""
         a = self.arrays
@@ -220,9 +339,12 @@ class LapResult:
         brake_force = np.where(a.force < 0.0, -a.force, 0.0)
         engine_power = a.engine_torque * a.engine_speed
         cum_fuel = np.concatenate(([0.0], np.cumsum(a.fuel_mass_flow * a.dt)))[:n]
-        return pd.DataFrame({
+        b = self.braking
+        pf, pr = brake_pressures(self.car, b.friction_front, b.friction_rear)
+        data = {
             "distance": self.track.distance[:n],
             "time": self.time[:n],
+            "dt": a.dt,
             "speed": v,
             "longitudinal_acceleration": a.longitudinal_acceleration,
             "lateral_acceleration": a.lateral_acceleration,
@@ -235,16 +357,29 @@ class LapResult:
             "tractive_force": np.where(a.force > 0.0, a.force, 0.0),
             "brake_force": brake_force,
             "brake_power": brake_force * v,
+            "engine_brake_force": b.engine_brake_force,
+            "friction_brake_front": b.friction_front,
+            "friction_brake_rear": b.friction_rear,
+            "brake_pressure_front": pf,
+            "brake_pressure_rear": pr,
+            "rear_axle_capacity": b.rear_capacity,
             "resistance_force": a.resistance,
             "cornering_limit": a.cornering_limit,
             "mode": a.mode,
             "fuel_mass_flow": a.fuel_mass_flow,
             "fuel_used": cum_fuel,
-        })
+        }
+        if self.setup is not None:
+            k = self.kers
+            data["kers_force"] = k.kers_force
+            data["kers_power"] = k.kers_force * 0.5 * (a.speed[:n] + a.speed[1:])
+            data["store_energy"] = k.store_energy[:n]
+            data["state_of_charge"] = self.state_of_charge[:n]
+        return pd.DataFrame(data)
 
     def summary(self) -> dict:
         """The lap's headline figures, in the CLI's JSON units."""
-        return {
+        out = {
             "car": self.car.name,
             "track": self.track.name,
             "standing_start": self.standing_start,
@@ -259,12 +394,79 @@ class LapResult:
             "traction_zones": int((self.zones["kind"] == "traction").sum()),
             "braking_zones": int((self.zones["kind"] == "braking").sum()),
         }
+        if self.setup is not None:
+            k, st = self.kers, self.setup
+            soc = self.state_of_charge
+            out.update({
+                "kers": st.layout.name,
+                "rules": st.rules.name,
+                "plan": st.plan.description,
+                "kers_released_kj": round(k.released / 1e3, 3),
+                "kers_recovered_kj": round(k.recovered / 1e3, 3),
+                "lap_time_no_kers_s": round(self.baseline.lap_time, 4),
+                "kers_gain_s": round(self.baseline.lap_time - self.lap_time, 4),
+                "lap_time_without_kers_hardware_s": round(self.reference.lap_time, 4),
+                "net_gain_s": round(self.reference.lap_time - self.lap_time, 4),
+                "fuel_used_no_kers_kg": round(self.baseline.fuel_used, 5),
+                "soc_start": round(float(soc[0]), 5),
+                "soc_end": round(float(soc[-1]), 5),
+                "charge_sustaining": self.charge_sustaining,
+            })
+        return out
 
 
-def simulate_lap(car: Car, track: Track, standing_start: bool = False,
+def brake_pressures(car: Car, front_force: np.ndarray, rear_force: np.ndarray):
+    """Front and rear hydraulic brake pressures [Pa] from the axle friction forces [N].
+
+    Each wheel's brake torque T = F_axle / 2 · R comes from two pad faces:
+    T = 2 μ_pad p A r_eff, so p = T / (2 μ_pad A r_eff).
+    """
+    b, r = car.brakes, car.geometry.wheel_radius_m
+    tf = 0.5 * np.asarray(front_force) * r
+    tr = 0.5 * np.asarray(rear_force) * r
+    pf = tf / (2.0 * b.pad_friction * b.piston_area_front_m2 * b.disc_effective_radius_front_m)
+    pr = tr / (2.0 * b.pad_friction * b.piston_area_rear_m2 * b.disc_effective_radius_rear_m)
+    return pf, pr
+
+
+def _check_extra(extra: np.ndarray | None, n: int) -> np.ndarray | None:
+    if extra is None:
+        return None
+    extra = np.ascontiguousarray(extra, dtype=float)
+    if extra.shape != (n,):
+        raise input_error(ConfigError, "simulate_lap", "extra_traction_force", extra.shape,
+                          f"must have shape ({n},)")
+    if not np.all(np.isfinite(extra)) or np.any(extra < 0):
+        raise input_error(ConfigError, "simulate_lap", "extra_traction_force", "values",
+                          "must be finite and >= 0")
+    return extra
+
+
+def planning_zones(lap: LapArrays, track: Track) -> pd.DataFrame:
+    """Traction zones of a merged lap for deployment planning (not merged over the line)."""
+    return traction_zones(find_zones(lap.mode, track.distance, lap.speed, periodic=False))
+
+
+def resolve_plan(plan, zones: pd.DataFrame, track: Track, lap_energy: float) -> DeploymentPlan:
+    """A plan from a :class:`DeploymentPlan`, a plan string, or None (``longest:3``)."""
+    n = track.n_segments
+    if plan is None:
+        plan = "longest:3"
+    if isinstance(plan, DeploymentPlan):
+        if plan.request.shape != (n,):
+            raise input_error(ConfigError, "plan", "request", plan.request.shape,
+                              f"must have shape ({n},) for this track and step")
+        return plan
+    if isinstance(plan, str):
+        return parse_plan(plan, zones, n, track.distance, lap_energy)
+    raise TypeError(f"plan must be a DeploymentPlan, a string or None, not {type(plan).__name__}")
+
+
+def simulate_lap(car: Car, track: Track, standing_start: bool = False, kers=None, rules=None,
+                 plan=None, initial_soc: float | None = None,
                  extra_traction_force: np.ndarray | None = None,
                  mass: float | None = None) -> LapResult:
-    """Simulate one lap of ``car`` on ``track``.
+    """Simulate one lap of ``car`` on ``track``, optionally with KERS.
 
     Parameters
     ----------
@@ -274,11 +476,20 @@ def simulate_lap(car: Car, track: Track, standing_start: bool = False,
         From :func:`hybridlap.load_track`.
     standing_start : bool
         A lap from rest instead of a flying lap.
+    kers : str, path or layout, optional
+        A KERS layout (``"E1"``, ``"E2"``, ``"E3"``, ``"M1"``, a TOML path, or a
+        loaded layout). Its mass and inertia are added to the car.
+    rules : str, path or Rules, optional
+        The rule set, default ``"fia-2009"`` when a KERS is fitted.
+    plan : str or DeploymentPlan, optional
+        The deployment plan, see :func:`hybridlap.kers.plan.parse_plan`;
+        default ``"longest:3"``.
+    initial_soc : float, optional
+        State of charge at the start of the lap [0-1]; default the layout's.
     extra_traction_force : ndarray, shape (N,), optional
-        Extra traction force per segment [N] (for example KERS), inside the
-        tyre limit.
+        Extra traction force per segment [N], inside the tyre limit.
     mass : float, optional
-        Total vehicle mass [kg]; defaults to the car's mass with its fuel.
+        Total vehicle mass without KERS [kg]; defaults to the car's mass with its fuel.
 
     Returns
     -------
@@ -286,24 +497,46 @@ def simulate_lap(car: Car, track: Track, standing_start: bool = False,
     """
     import time as _time
 
+    from ..kers import car_with_kers, load_kers, load_rules, pack_kers
+
     if not isinstance(car, Car):
         raise TypeError(f"car must be a hybridlap Car, not {type(car).__name__}")
     if not isinstance(track, Track):
         raise TypeError(f"track must be a hybridlap Track, not {type(track).__name__}")
     n = track.n_segments
-    if extra_traction_force is not None:
-        extra_traction_force = np.ascontiguousarray(extra_traction_force, dtype=float)
-        if extra_traction_force.shape != (n,):
-            raise input_error(ConfigError, "simulate_lap", "extra_traction_force",
-                              extra_traction_force.shape, f"must have shape ({n},)")
-        if not np.all(np.isfinite(extra_traction_force)) or np.any(extra_traction_force < 0):
-            raise input_error(ConfigError, "simulate_lap", "extra_traction_force",
-                              "values", "must be finite and >= 0")
+    extra = _check_extra(extra_traction_force, n)
     if mass is not None and not (np.isfinite(mass) and mass > 0):
         raise input_error(ConfigError, "simulate_lap", "mass", mass, "must be > 0")
+    if initial_soc is not None and not (0.0 <= initial_soc <= 1.0):
+        raise input_error(ConfigError, "simulate_lap", "initial_soc", initial_soc,
+                          "must be between 0 and 1")
+    if kers is None and (rules is not None or plan is not None):
+        raise input_error(ConfigError, "simulate_lap", "kers", None,
+                          "rules and plan need a KERS layout")
     t0 = _time.perf_counter()
-    arrays = run_kernel(packed(car, mass), track, standing_start, extra_traction_force)
+    if kers is None:
+        arrays = run_kernel(packed(car, mass), track, standing_start, extra)
+        runtime = _time.perf_counter() - t0
+        log.debug("lap %s on %s: %.3f s in %.2f ms", car.name, track.name, arrays.lap_time,
+                  runtime * 1e3)
+        return LapResult(car, track, standing_start, arrays, runtime=runtime)
+
+    layout = load_kers(kers) if isinstance(kers, (str, Path)) else kers
+    rule_set = load_rules("fia-2009" if rules is None else rules) if (
+        rules is None or isinstance(rules, (str, Path))) else rules
+    car_k = car_with_kers(car, layout)
+    mass_k = None if mass is None else mass + layout.added_mass_kg
+    arrays_k = packed(car_k, mass_k)
+    base = run_kernel(arrays_k, track, standing_start, extra)
+    zones = planning_zones(base, track)
+    kp = pack_kers(layout, rule_set, car_k, initial_soc)
+    deploy_plan = resolve_plan(plan, zones, track, kp.kp[L.R_RELEASE])
+    lap, ka = run_kers_kernel(arrays_k, track, base, kp, deploy_plan.request,
+                              deploy_plan.budget_zone, deploy_plan.budget, kp.initial_energy,
+                              extra, periodic=not standing_start)
+    reference = run_kernel(packed(car, mass), track, standing_start, extra)
     runtime = _time.perf_counter() - t0
-    log.debug("lap %s on %s: %.3f s in %.2f ms", car.name, track.name, arrays.lap_time,
-              runtime * 1e3)
-    return LapResult(car, track, standing_start, arrays, runtime)
+    setup = KersSetup(layout, rule_set, kp, deploy_plan, kp.initial_energy)
+    return LapResult(car_k, track, standing_start, lap, ka, setup,
+                     baseline=LapResult(car_k, track, standing_start, base),
+                     reference=LapResult(car, track, standing_start, reference), runtime=runtime)

@@ -62,8 +62,13 @@ Discretisation
 --------------
 The geometry is exact (no spline). ``length_m`` is the distance along the
 road. Curvature is exactly +-1/radius on arcs and 0 on straights; a segment
-that straddles a piece boundary gets the length-weighted average curvature,
-gradient and bank. Node positions come from exact integration of straights
+that straddles a piece boundary takes the curvature of the piece at its
+midpoint (like the racetrack-database import, which samples the spline at
+segment midpoints). An averaged curvature would give the straddling segment a
+cornering limit above the arc's and start every arc up to a segment late, a
+bias that makes coarse steps systematically fast; the midpoint moves each arc
+end by at most half a segment, either way. Gradient and bank are
+length-weighted averages, so the elevation closes exactly. Node positions come from exact integration of straights
 and arcs in the plane; elevation from ``sum(ds * sin(gradient))``. The small
 closure error allowed above (<= 1 m, <= 0.5 m in elevation) is removed by a
 correction that grows linearly with distance, so the node loop closes
@@ -250,6 +255,14 @@ def _segment_average(ends: np.ndarray, values: np.ndarray, distance: np.ndarray)
     return np.diff(np.interp(distance, ends, integral)) / np.diff(distance)
 
 
+def _segment_midpoint(ends: np.ndarray, values: np.ndarray, distance: np.ndarray) -> np.ndarray:
+    """A piecewise-constant quantity at each segment's midpoint (``ends`` has one
+    more entry than ``values``: the pieces' start and end distances)."""
+    mid = 0.5 * (distance[1:] + distance[:-1])
+    idx = np.clip(np.searchsorted(ends, mid, side="right") - 1, 0, values.size - 1)
+    return np.ascontiguousarray(values[idx])
+
+
 def _node_positions(pieces: Pieces, heading0: float, distance: np.ndarray
                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Exact node x, y [m] and elevation [m], closure error spread linearly."""
@@ -358,7 +371,7 @@ def parse_track_toml(text: str, source: str, name: str, step: float = 1.0,
     _check_crossing(reader, pieces, distance, x, y, bridges)
     ends = pieces.ends
     return Track(name=name, source=source, distance=distance,
-                 curvature=_segment_average(ends, pieces.curvature, distance),
+                 curvature=_segment_midpoint(ends, pieces.curvature, distance),
                  gradient=_segment_average(ends, pieces.gradient, distance),
                  bank=_segment_average(ends, pieces.bank, distance), x=x, y=y, elevation=z,
                  width_left=np.full(n + 1, half_width), width_right=np.full(n + 1, half_width),

@@ -40,6 +40,13 @@ class Mass(StrictModel):
     car_with_driver_kg: float = Positive
     fuel_kg: float = Field(ge=0.0)
     fuel_tank_kg: float = Positive
+    ballast_kg: float = Field(default=0.0, ge=0.0)
+
+    @model_validator(mode="after")
+    def _ballast_fits(self) -> "Mass":
+        if self.ballast_kg >= self.car_with_driver_kg:
+            raise ValueError("ballast_kg must be below car_with_driver_kg")
+        return self
 
     @model_validator(mode="after")
     def _fuel_fits(self) -> "Mass":
@@ -73,19 +80,15 @@ class Aero(StrictModel):
             raise ValueError("speeds must be >= 0")
         return _increasing("speed_kmh", v)
 
-    @field_validator("drag_area_m2")
+    @field_validator("lift_area_m2", "drag_area_m2")
     @classmethod
-    def _drag(cls, v: list[float]) -> list[float]:
-        if any(x <= 0 for x in v):
+    def _areas(cls, v: list[float], info) -> list[float]:
+        if info.field_name == "drag_area_m2" and any(x <= 0 for x in v):
             raise ValueError("drag areas must be > 0")
+        speed = info.data.get("speed_kmh")
+        if speed is not None and len(v) != len(speed):
+            raise ValueError(f"has {len(v)} values but speed_kmh has {len(speed)}")
         return v
-
-    @model_validator(mode="after")
-    def _lengths(self) -> "Aero":
-        n = len(self.speed_kmh)
-        if len(self.lift_area_m2) != n or len(self.drag_area_m2) != n:
-            raise ValueError("speed_kmh, lift_area_m2 and drag_area_m2 must have the same length")
-        return self
 
 
 class Tyre(StrictModel):
@@ -155,13 +158,13 @@ class Engine(StrictModel):
     def _torque(cls, v: list[float], info) -> list[float]:
         if any(x < 0 for x in v):
             raise ValueError(f"{info.field_name} values must be >= 0 (braking torque as a magnitude)")
+        speed = info.data.get("speed_rpm")
+        if speed is not None and len(v) != len(speed):
+            raise ValueError(f"has {len(v)} values but speed_rpm has {len(speed)}")
         return v
 
     @model_validator(mode="after")
     def _consistent(self) -> "Engine":
-        n = len(self.speed_rpm)
-        if len(self.full_load_torque_nm) != n or len(self.braking_torque_nm) != n:
-            raise ValueError("speed_rpm, full_load_torque_nm and braking_torque_nm must have the same length")
         if self.speed_rpm[-1] < self.rev_limit_rpm:
             raise ValueError("the torque map must reach rev_limit_rpm")
         if self.launch_rpm >= self.rev_limit_rpm:

@@ -7,6 +7,7 @@ kernel is O(1).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from scipy.interpolate import RegularGridInterpolator
@@ -14,14 +15,34 @@ from scipy.interpolate import RegularGridInterpolator
 from ..solver import layout as L
 from .model import KMH, RPM, Car
 
-AERO_DV = 0.25
-"""Aero table grid spacing [m/s]."""
+AERO_DV = 1.0
+"""Largest aero table grid spacing [km/h] (the data's own unit)."""
 ENGINE_DRPM = 25.0
-"""Torque table grid spacing [rpm]."""
+"""Largest torque table grid spacing [rpm]."""
 FUEL_DRPM = 100.0
-"""Fuel map speed grid spacing [rpm]."""
-FUEL_DT = 2.0
-"""Fuel map torque grid spacing [N·m]."""
+"""Largest fuel map speed grid spacing [rpm]."""
+FUEL_DT = 2.5
+"""Largest fuel map torque grid spacing [N·m]."""
+FINEST = 1e-3
+"""Smallest spacing, as a fraction of the largest, that :func:`grid_step` will use."""
+
+
+def grid_step(breakpoints: np.ndarray, largest: float) -> float:
+    """The largest grid spacing ≤ ``largest`` on which every breakpoint lies.
+
+    Tables are linear between their data points; resampled on such a grid
+    they stay exactly the same function. Breakpoints with no common divisor
+    above ``FINEST * largest`` get that finest spacing (then approximate).
+    """
+    x = np.asarray(breakpoints, dtype=float)
+    offsets = x - x[0]
+    finest = FINEST * largest
+    for k in range(1, int(round(1.0 / FINEST)) + 1):
+        h = largest / k
+        q = offsets / h
+        if np.all(np.abs(q - np.round(q)) <= 1e-9 * np.maximum(1.0, q)):
+            return h
+    return finest
 
 
 @dataclass(frozen=True)
@@ -36,6 +57,11 @@ class CarArrays:
     fuel_flow: np.ndarray    # (n_speed, n_torque) fuel mass flow [kg/s]
     total_ratios: np.ndarray  # per gear [-]
     equivalent_mass: np.ndarray  # per gear, Eq. (6) [kg]
+
+    @cached_property
+    def params(self) -> tuple:
+        """``p`` as a tuple of floats, the form the kernels take (numba keeps it in registers)."""
+        return tuple(float(x) for x in self.p)
 
 
 def _uniform(x_src: np.ndarray, y_src: np.ndarray, step: float, start: float = 0.0):
@@ -56,8 +82,10 @@ def fuel_flow_table(car: Car) -> tuple[np.ndarray, float, float, float, float]:
     rpm = np.asarray(fm.speed_rpm)
     tq = np.asarray(fm.torque_nm)
     bsfc = np.asarray(fm.bsfc_gkwh, dtype=float)
-    rpm_grid = np.arange(0.0, max(car.engine.rev_limit_rpm, rpm[-1]) + FUEL_DRPM, FUEL_DRPM)
-    tq_grid = np.arange(0.0, tq[-1] * 1.3 + FUEL_DT, FUEL_DT)
+    d_rpm = grid_step(np.concatenate(([0.0], rpm)), FUEL_DRPM)
+    d_tq = grid_step(np.concatenate(([0.0], tq)), FUEL_DT)
+    rpm_grid = d_rpm * np.arange(int(np.ceil(max(car.engine.rev_limit_rpm, rpm[-1]) / d_rpm)) + 2)
+    tq_grid = d_tq * np.arange(int(np.ceil(tq[-1] * 1.3 / d_tq)) + 2)
     # bilinear BSFC with clamping at the map's edges
     interp = RegularGridInterpolator((rpm, tq), bsfc, method="linear", bounds_error=False,
                                      fill_value=None)
@@ -72,7 +100,7 @@ def fuel_flow_table(car: Car) -> tuple[np.ndarray, float, float, float, float]:
     low = tq_grid < tq[0]
     frac = tq_grid[low] / tq[0]
     flow[:, low] = overrun * (1.0 - frac)[None, :] + flow_at_min[:, None] * frac[None, :]
-    return flow, 0.0, FUEL_DRPM * RPM, 0.0, FUEL_DT
+    return flow, 0.0, d_rpm * RPM, 0.0, d_tq
 
 
 def equivalent_masses(car: Car, mass: float | None = None, extra_engine_inertia: float = 0.0,
@@ -115,27 +143,32 @@ def pack_car(car: Car, mass: float | None = None) -> CarArrays:
     p[L.LAUNCH_SPEED] = e.launch_rpm * RPM
     p[L.SPEED_BOUND] = max(1.2 * car.top_speed_at_rev_limit(), 40.0)
 
-    speed = np.asarray(a.speed_kmh) * KMH
+    speed = np.asarray(a.speed_kmh, dtype=float)
     if speed.size == 1:
         speed = np.array([0.0, 1.0])
         lift = np.repeat(a.lift_area_m2, 2)
         dragc = np.repeat(a.drag_area_m2, 2)
     else:
         lift, dragc = np.asarray(a.lift_area_m2), np.asarray(a.drag_area_m2)
-    _, lift_tab = _uniform(speed, lift, AERO_DV)
-    _, drag_tab = _uniform(speed, dragc, AERO_DV)
+    # resample in the data's unit (km/h) so that the breakpoints stay on the grid
+    dv = grid_step(np.concatenate(([0.0], speed)), AERO_DV)
+    _, lift_tab = _uniform(speed, lift, dv)
+    _, drag_tab = _uniform(speed, dragc, dv)
     p[L.AERO_V0] = 0.0
-    p[L.AERO_DV] = 1.0 / AERO_DV
+    p[L.AERO_DV] = 1.0 / (dv * KMH)
 
-    rpm = np.asarray(e.speed_rpm)
-    _, torque_tab = _uniform(rpm, np.asarray(e.full_load_torque_nm), ENGINE_DRPM)
-    _, brake_tab = _uniform(rpm, np.asarray(e.braking_torque_nm), ENGINE_DRPM)
+    rpm = np.asarray(e.speed_rpm, dtype=float)
+    drpm = grid_step(np.concatenate(([0.0], rpm)), ENGINE_DRPM)
+    _, torque_tab = _uniform(rpm, np.asarray(e.full_load_torque_nm), drpm)
+    _, brake_tab = _uniform(rpm, np.asarray(e.braking_torque_nm), drpm)
     p[L.ENGINE_W0] = 0.0
-    p[L.ENGINE_DW] = 1.0 / (ENGINE_DRPM * RPM)
+    p[L.ENGINE_DW] = 1.0 / (drpm * RPM)
 
     flow, w0, dw, t0, dt = fuel_flow_table(car)
     p[L.FUEL_W0], p[L.FUEL_DW], p[L.FUEL_T0], p[L.FUEL_DT] = w0, 1.0 / dw, t0, 1.0 / dt
     p[L.BRAKE_TO_LATERAL] = t.mu_braking / t.mu_lateral
+    p[L.BRAKE_FRONT] = car.brakes.balance_front
+    p[L.TRACTION_TO_LATERAL] = t.mu_traction / t.mu_lateral
 
     return CarArrays(p=p, lift_area=lift_tab, drag_area=drag_tab, torque=torque_tab,
                      braking_torque=brake_tab, fuel_flow=np.ascontiguousarray(flow),

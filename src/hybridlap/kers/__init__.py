@@ -1,0 +1,8 @@
+"""KERS: layouts (E1, E2, E3 electrical, M1 flywheel), rule sets and their kernel form."""
+
+from .model import (ElectricLayout, FlywheelLayout, Rules, list_kers, list_rules, load_kers,
+                    load_rules)
+from .pack import NO_KERS, KersArrays, car_with_kers, pack_kers
+
+__all__ = ["ElectricLayout", "FlywheelLayout", "Rules", "KersArrays", "NO_KERS", "list_kers",
+           "list_rules", "load_kers", "load_rules", "car_with_kers", "pack_kers"]

@@ -1,0 +1,184 @@
+"""KERS deployment plans: where along the lap the driver asks for the boost.
+
+A plan is, per segment, the power requested at the wheels [W] (``inf`` asks for
+as much as the rules, the machine and the store allow) and, optionally, an
+energy budget per zone [J, at the rule's release point]. The paper's default
+(SAE 2008-01-2964, "KERS lap") deploys in chosen traction zones from the zone's
+start at maximum power until the zone's share of the lap energy is spent.
+
+Zones for planning are the traction zones of the merged lap without KERS, in
+lap order, numbered from 1. A zone that runs over the start line counts as two
+zones here, because the per-lap release limit starts again at the line.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from ..exceptions import ConfigError, input_error
+
+
+@dataclass(frozen=True)
+class DeploymentPlan:
+    """A deployment plan in kernel form.
+
+    Attributes
+    ----------
+    request : ndarray, shape (N,)
+        Requested KERS power at the wheels per segment [W]; ``inf`` for as much as allowed.
+    budget_zone : ndarray of int64, shape (N,)
+        Index into ``budget`` for segments under a zone budget, -1 elsewhere.
+    budget : ndarray, shape (Z,)
+        Energy budget of each budgeted zone [J].
+    description : str
+        What the plan is, for reports.
+    zones : tuple of int
+        The 1-based traction zone numbers the plan uses, if it is zone-based.
+    shares : tuple of float
+        Their shares of the lap energy.
+    """
+
+    request: np.ndarray
+    budget_zone: np.ndarray
+    budget: np.ndarray
+    description: str
+    zones: tuple[int, ...] = field(default=())
+    shares: tuple[float, ...] = field(default=())
+
+
+def traction_zones(zones: pd.DataFrame) -> pd.DataFrame:
+    """The traction zones of a lap's (non-periodic) zone table, numbered from 1."""
+    tz = zones[zones["kind"] == "traction"].reset_index(drop=True)
+    tz.insert(0, "zone", np.arange(1, len(tz) + 1))
+    return tz
+
+
+def no_plan(n: int) -> DeploymentPlan:
+    """Never deploy."""
+    return DeploymentPlan(np.zeros(n), np.full(n, -1, dtype=np.int64), np.zeros(0), "no deployment")
+
+
+def power_plan(request: np.ndarray, description: str = "per-segment power request") -> DeploymentPlan:
+    """The general form: a power request at the wheels per segment [W]."""
+    request = np.ascontiguousarray(request, dtype=float)
+    if request.ndim != 1 or np.any(np.isnan(request)) or np.any(request < 0):
+        raise input_error(ConfigError, "plan", "request", "values", "must be >= 0 and not NaN")
+    n = request.size
+    return DeploymentPlan(request, np.full(n, -1, dtype=np.int64), np.zeros(0), description)
+
+
+def zone_plan(zones: pd.DataFrame, n: int, zone_numbers: list[int], shares: list[float],
+              lap_energy: float, description: str | None = None) -> DeploymentPlan:
+    """The paper's plan: in each chosen zone, from its start, at maximum power,
+    until its share of ``lap_energy`` [J] is spent.
+
+    Parameters
+    ----------
+    zones : DataFrame
+        Traction zones from :func:`traction_zones`.
+    n : int
+        Number of segments.
+    zone_numbers : list of int
+        1-based zone numbers.
+    shares : list of float
+        Share of the lap energy per chosen zone (each ≥ 0, sum ≤ 1).
+    lap_energy : float
+        The energy to distribute, normally the rules' release limit [J].
+    """
+    if len(zone_numbers) != len(shares):
+        raise input_error(ConfigError, "plan", "shares", shares, "need one share per zone")
+    if any(s < 0 for s in shares) or sum(shares) > 1.0 + 1e-9:
+        raise input_error(ConfigError, "plan", "shares", shares, "must be >= 0 and sum to <= 1")
+    request = np.zeros(n)
+    budget_zone = np.full(n, -1, dtype=np.int64)
+    budget = np.zeros(len(zone_numbers))
+    by_number = zones.set_index("zone")
+    for j, (z, share) in enumerate(zip(zone_numbers, shares)):
+        if z not in by_number.index:
+            raise input_error(ConfigError, "plan", "zone", z,
+                              f"no such traction zone (1-{len(zones)})")
+        row = by_number.loc[z]
+        s, e = int(row["start_index"]), int(row["end_index"])
+        request[s:e] = np.inf
+        budget_zone[s:e] = j
+        budget[j] = share * lap_energy
+    text = description or "zones " + ", ".join(f"{z}:{s:.0%}" for z, s in zip(zone_numbers, shares))
+    return DeploymentPlan(request, budget_zone, budget, text, tuple(zone_numbers), tuple(shares))
+
+
+def longest_zones_plan(zones: pd.DataFrame, n: int, count: int, lap_energy: float) -> DeploymentPlan:
+    """The ``count`` longest traction zones, equal shares: the default plan."""
+    longest = zones.sort_values("length", ascending=False).head(max(count, 1))
+    numbers = sorted(int(z) for z in longest["zone"])
+    shares = [1.0 / len(numbers)] * len(numbers)
+    return zone_plan(zones, n, numbers, shares, lap_energy,
+                     f"{len(numbers)} longest zones {numbers}, equal shares")
+
+
+def everywhere_plan(n: int) -> DeploymentPlan:
+    """Deploy in every traction segment from the first until the lap limit is spent."""
+    return DeploymentPlan(np.full(n, np.inf), np.full(n, -1, dtype=np.int64), np.zeros(0),
+                          "everywhere from the first traction point")
+
+
+def read_power_csv(path: Path, distance: np.ndarray) -> DeploymentPlan:
+    """A plan CSV with columns ``distance_m,power_kw``: the request from each
+    distance on until the next row (a step function along the lap)."""
+    try:
+        df = pd.read_csv(path)
+    except (OSError, ValueError) as exc:
+        raise input_error(ConfigError, path, "file", str(path), f"cannot be read ({exc})") from None
+    for col in ("distance_m", "power_kw"):
+        if col not in df.columns:
+            raise input_error(ConfigError, path, col, "(missing)", "column required")
+        if not np.issubdtype(df[col].dtype, np.number) or df[col].isna().any():
+            raise input_error(ConfigError, path, col, df[col].tolist()[:3], "must be numbers")
+    d = df["distance_m"].to_numpy(float)
+    pw = df["power_kw"].to_numpy(float)
+    if np.any(np.diff(d) <= 0) or d[0] < 0:
+        raise input_error(ConfigError, path, "distance_m", d[:5].tolist(), "must increase from >= 0")
+    if np.any(pw < 0):
+        raise input_error(ConfigError, path, "power_kw", pw.min(), "must be >= 0")
+    idx = np.searchsorted(d, distance[:-1], side="right") - 1
+    request = np.where(idx >= 0, pw[np.clip(idx, 0, None)] * 1e3, 0.0)
+    return power_plan(request, f"power request from {Path(path).name}")
+
+
+def parse_plan(text: str, zones: pd.DataFrame, n: int, distance: np.ndarray,
+               lap_energy: float) -> DeploymentPlan:
+    """Parse a plan option.
+
+    ``longest:N`` (the N longest traction zones, equal shares; default
+    ``longest:3``), ``zones:3,5,8`` (equal shares), ``shares:3=0.5,8=0.5``,
+    ``everywhere``, ``none``, or the path of a CSV ``distance_m,power_kw``.
+    """
+    t = text.strip()
+    try:
+        if t == "none":
+            return no_plan(n)
+        if t == "everywhere":
+            return everywhere_plan(n)
+        if t.startswith("longest:"):
+            return longest_zones_plan(zones, n, int(t.split(":", 1)[1]), lap_energy)
+        if t.startswith("zones:"):
+            numbers = [int(x) for x in t.split(":", 1)[1].split(",") if x.strip()]
+            return zone_plan(zones, n, numbers, [1.0 / len(numbers)] * len(numbers), lap_energy)
+        if t.startswith("shares:"):
+            pairs = [x.split("=") for x in t.split(":", 1)[1].split(",") if x.strip()]
+            return zone_plan(zones, n, [int(a) for a, _ in pairs], [float(b) for _, b in pairs],
+                             lap_energy)
+    except (ValueError, ZeroDivisionError):
+        raise input_error(ConfigError, "option --plan", "plan", text,
+                          "expected longest:N, zones:A,B, shares:A=x,B=y, everywhere, none "
+                          "or a CSV path") from None
+    path = Path(t)
+    if path.suffix.lower() == ".csv":
+        if not path.is_file():
+            raise input_error(ConfigError, "option --plan", "plan", text, "no such file")
+        return read_power_csv(path, distance)
+    raise input_error(ConfigError, "option --plan", "plan", text,
+                      "expected longest:N, zones:A,B, shares:A=x,B=y, everywhere, none or a CSV path")
