@@ -83,8 +83,8 @@ class Aero(StrictModel):
     @field_validator("lift_area_m2", "drag_area_m2")
     @classmethod
     def _areas(cls, v: list[float], info) -> list[float]:
-        if info.field_name == "drag_area_m2" and any(x <= 0 for x in v):
-            raise ValueError("drag areas must be > 0")
+        if info.field_name == "drag_area_m2" and any(x < 0 for x in v):
+            raise ValueError("drag areas must be >= 0")
         speed = info.data.get("speed_kmh")
         if speed is not None and len(v) != len(speed):
             raise ValueError(f"has {len(v)} values but speed_kmh has {len(speed)}")
