@@ -24,7 +24,9 @@ from rich.markup import escape
 from rich.table import Table
 
 import hybridlap as hl
-from hybridlap.solver.lap import run_kernel
+from hybridlap.kers import car_with_kers, load_kers, load_rules, pack_kers
+from hybridlap.solver import layout as L
+from hybridlap.solver.lap import planning_zones, resolve_plan, run_kernel, run_kers_kernel
 from hybridlap.vehicle import pack_car
 
 DATABASE = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "racetrack-database"
@@ -93,6 +95,41 @@ def main(argv: list[str] | None = None) -> int:
         p10, med, p90 = np.percentile(t, [10, 50, 90])
         table.add_row(label, f"{med:.3f}", f"{p10:.3f}", f"{p90:.3f}", f"{1e3 / med:.0f}")
     console.print(table)
+
+    # The KERS lap (f1-2009 + E2 under fia-2009, the default plan): the four passes
+    # of the car with its KERS, then the fifth pass; and the fifth pass alone on
+    # the prepared lap, as the deployment optimisers call it.
+    layout, rules = load_kers("E2"), load_rules("fia-2009")
+    car_k = car_with_kers(car, layout)
+    arrays_k = pack_car(car_k)
+    kers = pack_kers(layout, rules, car_k)
+    base = run_kernel(arrays_k, track)
+    plan = resolve_plan(None, planning_zones(base, track), track, kers.kp[L.R_RELEASE])
+
+    def kers_lap():
+        b = run_kernel(arrays_k, track)
+        return run_kers_kernel(arrays_k, track, b, kers, plan.request, plan.budget_zone,
+                               plan.budget, kers.initial_energy)
+
+    def fifth_pass():
+        return run_kers_kernel(arrays_k, track, base, kers, plan.request, plan.budget_zone,
+                               plan.budget, kers.initial_energy)
+
+    k_lap, k_arr = kers_lap()
+    kt = Table(title=f"KERS lap, E2 under fia-2009, plan '{plan.description}'")
+    for col in ("path", "median [ms]", "p10 [ms]", "p90 [ms]", "laps/s"):
+        kt.add_column(escape(col), justify="left" if col == "path" else "right")
+    for label, func in (("KERS lap: four passes + fifth pass", kers_lap),
+                        ("fifth pass alone (prepared lap)", fifth_pass),
+                        ("simulate_lap(car, track, kers='E2') (+ baseline, reference)",
+                         lambda: hl.simulate_lap(car, track, kers="E2"))):
+        t = timings(func, reps) * 1e3
+        p10, med, p90 = np.percentile(t, [10, 50, 90])
+        kt.add_row(label, f"{med:.3f}", f"{p10:.3f}", f"{p90:.3f}", f"{1e3 / med:.0f}")
+    console.print(kt)
+    console.print(f"KERS lap {k_lap.lap_time:.3f} s vs {base.lap_time:.3f} s without "
+                  f"(gain {base.lap_time - k_lap.lap_time:.3f} s), released "
+                  f"{k_arr.released / 1e3:.1f} kJ, recovered {k_arr.recovered / 1e3:.1f} kJ")
 
     steps = Table(title="run_kernel by segment length (median)")
     for col in ("step [m]", "segments", "median [ms]", "us/segment", "laps/s", "lap time [s]"):

@@ -49,34 +49,43 @@ class LapArrays:
     fuel_used: float           # [kg]
 
 
-_ROAD_CACHE: dict[int, tuple[weakref.ref, np.ndarray]] = {}
+_CACHE: dict[tuple, tuple[weakref.ref, object]] = {}
+_CACHE_LIMIT = 512
+
+
+def _memo(owner: object, key: tuple, compute):
+    """``compute()`` once per live ``owner`` object and ``key``.
+
+    The entry goes when ``owner`` is garbage-collected (or when the cache is full).
+    """
+    full_key = (id(owner),) + key
+    hit = _CACHE.get(full_key)
+    if hit is not None and hit[0]() is owner:
+        return hit[1]
+    value = compute()
+    if len(_CACHE) > _CACHE_LIMIT:
+        _CACHE.clear()
+    _CACHE[full_key] = (weakref.ref(owner, lambda _ref, k=full_key: _CACHE.pop(k, None)), value)
+    return value
 
 
 def road_factors_of(track: Track) -> np.ndarray:
     """The (5, N) road-factor array of ``track``, computed once per track object."""
-    key = id(track)
-    hit = _ROAD_CACHE.get(key)
-    if hit is not None and hit[0]() is track:
-        return hit[1]
-    road = road_factor_array(track.curvature, track.gradient, track.bank)
-    _ROAD_CACHE[key] = (weakref.ref(track, lambda _ref, k=key: _ROAD_CACHE.pop(k, None)), road)
-    return road
-
-
-_PACK_CACHE: dict[tuple[int, float | None], tuple[weakref.ref, CarArrays]] = {}
+    return _memo(track, ("road",), lambda: road_factor_array(track.curvature, track.gradient,
+                                                             track.bank))
 
 
 def packed(car: Car, mass: float | None = None) -> CarArrays:
     """The kernel arrays of ``car`` at ``mass`` [kg], packed once per car object."""
-    key = (id(car), None if mass is None else float(mass))
-    hit = _PACK_CACHE.get(key)
-    if hit is not None and hit[0]() is car:
-        return hit[1]
-    arrays = pack_car(car, mass)
-    if len(_PACK_CACHE) > 256:
-        _PACK_CACHE.clear()
-    _PACK_CACHE[key] = (weakref.ref(car, lambda _ref, k=key: _PACK_CACHE.pop(k, None)), arrays)
-    return arrays
+    return _memo(car, ("pack", None if mass is None else float(mass)),
+                 lambda: pack_car(car, mass))
+
+
+def kers_car(car: Car, layout) -> Car:
+    """``car`` with ``layout`` fitted (:func:`hybridlap.kers.car_with_kers`), once per pair."""
+    from ..kers import car_with_kers
+
+    return _memo(car, ("kers", layout.model_dump_json()), lambda: car_with_kers(car, layout))
 
 
 def _lap_arrays(n: int) -> dict:
@@ -96,6 +105,25 @@ def _channels(arrays: CarArrays, track: Track, road: np.ndarray, p: tuple, o: di
     return LapArrays(o["v"], o["gear"], o["fx"], o["favail"], o["resist"], o["mode"], vlim, vb,
                      vbe, o["eval"], dt, ax, ay, w, tq, thr, flow, int(passes), float(lap_time),
                      float(fuel))
+
+
+_KERS_CAR_CACHE: dict[tuple[int, str], tuple[weakref.ref, Car]] = {}
+
+
+def kers_car(car: Car, layout) -> Car:
+    """``car`` with ``layout`` fitted (:func:`hybridlap.kers.car_with_kers`), once per pair."""
+    from ..kers import car_with_kers
+
+    key = (id(car), layout.model_dump_json())
+    hit = _KERS_CAR_CACHE.get(key)
+    if hit is not None and hit[0]() is car:
+        return hit[1]
+    fitted = car_with_kers(car, layout)
+    if len(_KERS_CAR_CACHE) > 64:
+        _KERS_CAR_CACHE.clear()
+    _KERS_CAR_CACHE[key] = (weakref.ref(car, lambda _ref, k=key: _KERS_CAR_CACHE.pop(k, None)),
+                            fitted)
+    return fitted
 
 
 def run_kernel(arrays: CarArrays, track: Track, standing_start: bool = False,
@@ -497,7 +525,7 @@ def simulate_lap(car: Car, track: Track, standing_start: bool = False, kers=None
     """
     import time as _time
 
-    from ..kers import car_with_kers, load_kers, load_rules, pack_kers
+    from ..kers import load_kers, load_rules, pack_kers
 
     if not isinstance(car, Car):
         raise TypeError(f"car must be a hybridlap Car, not {type(car).__name__}")
@@ -524,7 +552,7 @@ def simulate_lap(car: Car, track: Track, standing_start: bool = False, kers=None
     layout = load_kers(kers) if isinstance(kers, (str, Path)) else kers
     rule_set = load_rules("fia-2009" if rules is None else rules) if (
         rules is None or isinstance(rules, (str, Path))) else rules
-    car_k = car_with_kers(car, layout)
+    car_k = kers_car(car, layout)
     mass_k = None if mass is None else mass + layout.added_mass_kg
     arrays_k = packed(car_k, mass_k)
     base = run_kernel(arrays_k, track, standing_start, extra)
