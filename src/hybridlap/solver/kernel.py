@@ -498,6 +498,31 @@ def transfer_gains(p, meq_tab):
 
 
 @njit(cache=True, fastmath=FASTMATH)
+def _flat_out_curvature(road, p, cla_tab):
+    """Curvature below which an unbanked segment holds at the search bound [1/m].
+
+    Both axles' grip at the bound with the track's smallest normal gravity
+    (its steepest gradient), divided by their lateral share at the bound; with
+    a small safety margin, so that segments below it need no check.
+    """
+    bound = p[L.SPEED_BOUND]
+    ng = road[NORMAL_G, 0]
+    for i in range(road.shape[1]):
+        if road[NORMAL_G, i] < ng:
+            ng = road[NORMAL_G, i]
+    m = p[L.MASS]
+    fz = downforce(bound, p[L.AIR_DENSITY], interp_uniform(bound, p[L.AERO_V0], p[L.AERO_DV],
+                                                           cla_tab))
+    wf = p[L.FRONT_WEIGHT]
+    af = p[L.AERO_FRONT]
+    nf = wf * m * ng + af * fz
+    nr = (1.0 - wf) * m * ng + (1.0 - af) * fz
+    kf = _mu(p[L.MU_LATERAL], p, 0.5 * nf) * nf / (wf * m * bound * bound)
+    kr = _mu(p[L.MU_LATERAL], p, 0.5 * nr) * nr / ((1.0 - wf) * m * bound * bound)
+    return (kf if kf < kr else kr) * (1.0 - 1e-9)
+
+
+@njit(cache=True, fastmath=FASTMATH)
 def cornering_limits(road, p, cla_tab, cda_tab, out_segment_limit, out_node_cap):
     """Fill the per-segment cornering speed and the node speed caps [m/s].
 
@@ -507,11 +532,14 @@ def cornering_limits(road, p, cla_tab, cda_tab, out_segment_limit, out_node_cap)
     # Straight segments first (one check each); the corners are then solved in
     # order of curvature so that each starts from a close neighbour's solution.
     bound = p[L.SPEED_BOUND]
+    kappa_flat = _flat_out_curvature(road, p, cla_tab)
     corners = np.empty(n, dtype=np.int64)
     key = np.empty(n)
     nc = 0
     for i in range(n):
-        if cornering_margin(bound, road, i, p, cla_tab) >= 0.0:
+        if ((road[LATERAL_G, i] == 0.0 and road[KAPPA_NORMAL, i] == 0.0
+             and abs(road[KAPPA_LAT, i]) < kappa_flat)
+                or cornering_margin(bound, road, i, p, cla_tab) >= 0.0):
             out_segment_limit[i] = bound
         else:
             corners[nc] = i

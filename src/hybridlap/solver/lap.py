@@ -255,6 +255,34 @@ class KersSetup:
     arrays: KersArrays
     plan: DeploymentPlan
     initial_energy: float        # [J]
+    car_arrays: CarArrays | None = None   # the car with its KERS, packed
+    base: LapArrays | None = None         # its merged lap without KERS
+    extra: np.ndarray | None = None
+
+
+@dataclass(frozen=True)
+class RepeatedLaps:
+    """A KERS plan driven for several laps in a row, the store carried over.
+
+    Attributes
+    ----------
+    released, recovered : ndarray
+        Per lap, at the rule's points [J].
+    soc_start, soc_end : ndarray
+        State of charge at the start and end of each lap [-].
+    lap_time : ndarray
+        [s].
+    sustaining : bool
+        Whether every lap could release what the first did (the plan can be
+        repeated lap after lap without running the store down).
+    """
+
+    released: np.ndarray
+    recovered: np.ndarray
+    soc_start: np.ndarray
+    soc_end: np.ndarray
+    lap_time: np.ndarray
+    sustaining: bool
 
 
 @dataclass
@@ -358,6 +386,31 @@ class LapResult:
         e = self.kers.store_energy
         return bool(e[-1] >= e[0] - 1e-9 * self.setup.arrays.usable_energy)
 
+    def repeated(self, laps: int = 5) -> RepeatedLaps:
+        """Drive this lap's KERS plan for ``laps`` laps in a row (flying laps), the
+        store carried from each lap into the next; see :class:`RepeatedLaps`."""
+        if self.setup is None or self.setup.base is None:
+            raise input_error(ConfigError, "repeated", "kers", None, "the lap has no KERS")
+        if laps < 1:
+            raise input_error(ConfigError, "repeated", "laps", laps, "must be >= 1")
+        st = self.setup
+        energy = st.initial_energy
+        out = {k: [] for k in ("released", "recovered", "soc_start", "soc_end", "lap_time")}
+        for _ in range(laps):
+            lap, ka = run_kers_kernel(st.car_arrays, self.track, st.base, st.arrays,
+                                      st.plan.request, st.plan.budget_zone, st.plan.budget,
+                                      energy, st.extra)
+            out["released"].append(ka.released)
+            out["recovered"].append(ka.recovered)
+            out["soc_start"].append(float(st.arrays.soc(energy)))
+            energy = float(ka.store_energy[-1])
+            out["soc_end"].append(float(st.arrays.soc(energy)))
+            out["lap_time"].append(lap.lap_time)
+        rel = np.asarray(out["released"])
+        sustaining = bool(np.all(rel >= rel[0] * (1.0 - 1e-6) - 1e-3))
+        return RepeatedLaps(rel, np.asarray(out["recovered"]), np.asarray(out["soc_start"]),
+                            np.asarray(out["soc_end"]), np.asarray(out["lap_time"]), sustaining)
+
     @cached_property
     def channels(self) -> pd.DataFrame:
         """One row per segment, values at the segment's start, SI units."""
@@ -440,6 +493,10 @@ class LapResult:
                 "soc_end": round(float(soc[-1]), 5),
                 "charge_sustaining": self.charge_sustaining,
             })
+            if not self.standing_start and st.base is not None:
+                rep = self.repeated(5)
+                out["sustainable_over_5_laps"] = rep.sustaining
+                out["soc_end_after_5_laps"] = round(float(rep.soc_end[-1]), 5)
         return out
 
 
@@ -564,7 +621,7 @@ def simulate_lap(car: Car, track: Track, standing_start: bool = False, kers=None
                               extra, periodic=not standing_start)
     reference = run_kernel(packed(car, mass), track, standing_start, extra)
     runtime = _time.perf_counter() - t0
-    setup = KersSetup(layout, rule_set, kp, deploy_plan, kp.initial_energy)
+    setup = KersSetup(layout, rule_set, kp, deploy_plan, kp.initial_energy, arrays_k, base, extra)
     return LapResult(car_k, track, standing_start, lap, ka, setup,
                      baseline=LapResult(car_k, track, standing_start, base),
                      reference=LapResult(car, track, standing_start, reference), runtime=runtime)
