@@ -52,13 +52,23 @@ def validate(model_cls: type[ModelT], data: dict, source: str,
         return model_cls.model_validate(data)
     except ValidationError as exc:
         err = exc.errors(include_url=False)[0]
-        field = ".".join(str(part) for part in err["loc"]) or "(top level)"
+        loc = [str(part) for part in err["loc"]]
         value = err.get("input", "")
         if err["type"] == "missing":
             value = "(missing)"
         problem = err["msg"]
+        if problem.startswith("Value error, "):
+            problem = problem[len("Value error, "):]
         if err["type"] == "extra_forbidden":
             problem = "unknown key"
+        # a check across several keys of a table: name the first key its message mentions
+        if isinstance(value, dict):
+            for key in sorted(value, key=lambda k: problem.find(k) if k in problem else 10**9):
+                if isinstance(key, str) and key in problem:
+                    loc.append(key)
+                    value = value[key]
+                    break
+        field = ".".join(loc) or "(top level)"
         raise input_error(error_cls, source, field, value, problem) from None
 
 

@@ -61,7 +61,8 @@ def tractive_force(engine_torque, total_ratio, efficiency, wheel_radius):
 
 
 @njit(cache=True, inline="always")
-def fuel_mass_flow(omega, torque, omega0, inv_domega, torque0, inv_dtorque, flow_table):
+def fuel_mass_flow(omega, torque, omega0, inv_domega, torque0, inv_dtorque, flow_table,
+                   overrun_flow):
     """Fuel mass flow from the engine's map [kg/s].
 
     Parameters
@@ -69,14 +70,18 @@ def fuel_mass_flow(omega, torque, omega0, inv_domega, torque0, inv_dtorque, flow
     omega : float
         Engine speed [rad/s].
     torque : float
-        Brake torque [N·m]; values ≤ 0 read the overrun column (torque 0).
+        Brake torque [N·m]; with no positive torque the throttle is closed and
+        the flow is ``overrun_flow``.
     omega0, inv_domega, torque0, inv_dtorque : float
         Origins [rad/s, N·m] and inverse spacings [s/rad, 1/(N·m)] of the grids of ``flow_table``.
     flow_table : ndarray, shape (n_speed, n_torque)
         Fuel mass flow [kg/s].
+    overrun_flow : float
+        Flow with the throttle closed [kg/s] (0 with fuel cut-off).
     """
-    t = torque if torque > 0.0 else 0.0
-    return interp_uniform_2d(omega, t, omega0, inv_domega, torque0, inv_dtorque, flow_table)
+    if torque <= 0.0:
+        return overrun_flow
+    return interp_uniform_2d(omega, torque, omega0, inv_domega, torque0, inv_dtorque, flow_table)
 
 
 @njit(cache=True, inline="always")

@@ -610,7 +610,7 @@ def _electrical_efficiency(kp, eff_tab, motor_omega):
 
 
 @njit(cache=True, inline="always", fastmath=FASTMATH)
-def _kers_machine(v, g, w_engine, p, kp, total_ratios, energy, deploy):
+def kers_machine(v, g, w_engine, p, kp, total_ratios, energy, deploy):
     """KERS machine state at speed ``v``: wheel force limit [N] and efficiencies.
 
     Returns
@@ -645,7 +645,7 @@ def _kers_machine(v, g, w_engine, p, kp, total_ratios, energy, deploy):
 
 
 @njit(cache=True, inline="always", fastmath=FASTMATH)
-def _rule_power_at_wheels(kp, eta_t, deploy):
+def rule_power_at_wheels(kp, eta_t, deploy):
     """The rule power limit expressed at the wheels [W]."""
     if kp[L.R_POWER_AT_MOTOR] == 1.0:
         return kp[L.R_POWER] * (eta_t if deploy else 1.0 / eta_t)
@@ -689,7 +689,7 @@ def _rear_braking_capacity(fy, nb, fz, p, meq, brake_force, resist):
 
 
 @njit(cache=True, inline="always", fastmath=FASTMATH)
-def _engine_brake_force(v, g, p, ebrake_tab, total_ratios):
+def engine_brake_force(v, g, p, ebrake_tab, total_ratios):
     """Closed-throttle engine braking at the wheels [N] in gear ``g``."""
     radius = p[L.WHEEL_RADIUS]
     w = v * total_ratios[g] / radius
@@ -821,11 +821,11 @@ def forward_pass(ds, road, p, cla_tab, cda_tab, torque_tab, ebrake_tab, total_ra
                 favail *= share
             ftrac = favail + extra_force[i]
             if kers and request[i] > 0.0:
-                fk, omega_m, eta_t = _kers_machine(v, g, w, p, kp, total_ratios, energy, True)
+                fk, omega_m, eta_t = kers_machine(v, g, w, p, kp, total_ratios, energy, True)
                 if kp[L.K_POSITION] == 0.0:
                     fk *= share                    # E1 torque is interrupted by shifts
                 eta_all = eta_t * _electrical_efficiency(kp, eff_tab, omega_m)
-                p_w = _rule_power_at_wheels(kp, eta_t, True)
+                p_w = rule_power_at_wheels(kp, eta_t, True)
                 p_cap = interp_uniform(v, kp[L.R_CAP_V0], kp[L.R_CAP_DV], cap_tab)
                 if p_cap < p_w:
                     p_w = p_cap
@@ -851,15 +851,29 @@ def forward_pass(ds, road, p, cla_tab, cda_tab, torque_tab, ebrake_tab, total_ra
                 if fe_cap < fk:
                     fk = fe_cap
                 # power at the wheels over the segment, F (v + v_next) / 2 <= P: predict
-                # v_next with F = P / v, then correct with the predicted mean speed
+                # v_next with F = min(machine, P / v), then correct with the predicted
+                # mean speed (the corrected force is smaller, so its v_next is too)
                 fp = p_w / v
+                f0 = fp if fp < fk else fk
+                tot = traction_force(ftrac + f0, fy, nb, fz, p, gains[g], resist)
+                v2p = v * v + two_ds * (tot - resist) / meq
+                vnp = math.sqrt(v2p) if v2p > v * v else v
+                fp = 2.0 * p_w / (v + vnp)
                 if fp < fk:
-                    tot = traction_force(ftrac + fp, fy, nb, fz, p, gains[g], resist)
-                    v2p = v * v + two_ds * (tot - resist) / meq
-                    vnp = math.sqrt(v2p) if v2p > v * v else v
-                    fp = 2.0 * p_w / (v + vnp)
-                    if fp < fk:
-                        fk = fp
+                    fk = fp
+                if fk > 0.0 and kp[L.K_TYPE] == 0.0:
+                    # the store's own I²R loss, at the shortest time the segment can take
+                    dt_min = two_ds / (v + vnp)
+                    volt = supercapacitor_voltage(energy, kp[L.K_CAPACITANCE])
+                    avail = energy - e_min
+                    terminal = fk * ds / eta_all
+                    cq = kp[L.K_RESISTANCE] / (volt * volt * dt_min) if volt > 0.0 else 0.0
+                    if terminal + cq * terminal * terminal > avail:
+                        if cq > 0.0:
+                            terminal = (math.sqrt(1.0 + 4.0 * cq * avail) - 1.0) / (2.0 * cq)
+                        else:
+                            terminal = avail
+                        fk = terminal * eta_all / ds if terminal > 0.0 else 0.0
                 kforce = fk if fk > 0.0 else 0.0
             fx = traction_force(ftrac + kforce, fy, nb, fz, p, gains[g], resist)
             if kforce > fx:
@@ -911,22 +925,27 @@ def forward_pass(ds, road, p, cla_tab, cda_tab, torque_tab, ebrake_tab, total_ra
         if kers:
             if kforce > 0.0:
                 # deploy accounting: wheel work F ds; terminal energy F ds / (η_t η_e)
-                _, omega_m, eta_t = _kers_machine(v, g, w, p, kp, total_ratios, energy, True)
+                _, omega_m, eta_t = kers_machine(v, g, w, p, kp, total_ratios, energy, True)
                 eta_all = eta_t * _electrical_efficiency(kp, eff_tab, omega_m)
                 work = kforce * ds
                 terminal = work / eta_all
                 loss = _store_loss(kp, energy, terminal / dt) * dt
                 if terminal + loss > energy - e_min and terminal + loss > 0.0:
+                    # a last guard (the force was sized for the shortest segment time):
+                    # less KERS, the engine fills what the tyres allow, the step is rerun
                     scale = (energy - e_min) / (terminal + loss)
                     if scale < 0.0:
                         scale = 0.0
-                    # keep the store within its window: the step is rerun with less KERS
                     kforce *= scale
-                    fx = fx - work / ds * (1.0 - scale)
+                    fx = traction_force(favail + extra_force[i] + kforce, fy, nb, fz, p,
+                                        gains[g], resist)
                     v2 = v * v + two_ds * (fx - resist) / meq
                     vn = math.sqrt(v2) if v2 > MIN_SPEED * MIN_SPEED else MIN_SPEED
                     if vn > vcap:
                         vn = vcap
+                        fx = meq * (vn * vn - v * v) / two_ds + resist
+                        if kforce > fx:
+                            kforce = fx if fx > 0.0 else 0.0
                     dt = two_ds / (v + vn)
                     work = kforce * ds
                     terminal = work / eta_all
@@ -940,11 +959,11 @@ def forward_pass(ds, road, p, cla_tab, cda_tab, torque_tab, ebrake_tab, total_ra
                 out_kers[i] = kforce
             elif mode == L.MODE_BRAKING:
                 fb = -fx
-                fe = _engine_brake_force(ve, g, p, ebrake_tab, total_ratios)
-                fh, omega_m, eta_t = _kers_machine(ve, g, ve * total_ratios[g] / radius, p, kp,
+                fe = engine_brake_force(ve, g, p, ebrake_tab, total_ratios)
+                fh, omega_m, eta_t = kers_machine(ve, g, ve * total_ratios[g] / radius, p, kp,
                                                    total_ratios, energy, False)
                 eta_all = eta_t * _electrical_efficiency(kp, eff_tab, omega_m)
-                p_w = _rule_power_at_wheels(kp, eta_t, False)
+                p_w = rule_power_at_wheels(kp, eta_t, False)
                 if p_w / v < fh:       # at the entry (highest) speed of the segment
                     fh = p_w / v
                 room = (e_max - energy) / (eta_all * ds)
@@ -1158,7 +1177,7 @@ def braking_channels(ds, road, p, cla_tab, cda_tab, ebrake_tab, total_ratios, me
         fy, nb, fz, fd, fr, fg = _forces(v[i], road, i, p, cla_tab, cda_tab)
         fb = -fx[i]
         g = gear[i]
-        fe = _engine_brake_force(v[i], g, p, ebrake_tab, total_ratios)
+        fe = engine_brake_force(v[i], g, p, ebrake_tab, total_ratios)
         cap_r = _rear_braking_capacity(fy, nb, fz, p, meq_tab[g], fb, fd + fr + fg)
         e_f, _, front, rear = braking_split(fb, fe, 0.0, p[L.BRAKE_FRONT], cap_r, False)
         out_ebrake[i] = e_f
@@ -1202,7 +1221,7 @@ def lap_channels(ds, road, p, fuel_tab, total_ratios, extra_force, v, gear, fx, 
         out_torque[i] = torque
         out_throttle[i] = fe / favail[i] if favail[i] > 0.0 else 0.0
         flow = fuel_mass_flow(w, torque, p[L.FUEL_W0], p[L.FUEL_DW], p[L.FUEL_T0], p[L.FUEL_DT],
-                              fuel_tab)
+                              fuel_tab, p[L.OVERRUN_FLOW])
         out_fuel_flow[i] = flow
         lap_time += dt
         fuel += flow * dt

@@ -610,7 +610,9 @@ def simulate_lap(car: Car, track: Track, standing_start: bool = False, kers=None
     rule_set = load_rules("fia-2009" if rules is None else rules) if (
         rules is None or isinstance(rules, (str, Path))) else rules
     car_k = kers_car(car, layout)
-    mass_k = None if mass is None else mass + layout.added_mass_kg
+    # the KERS replaces ballast first (car_with_kers); an explicit mass moves by the same amount
+    mass_k = None if mass is None else (
+        mass + car_k.mass.car_with_driver_kg - car.mass.car_with_driver_kg)
     arrays_k = packed(car_k, mass_k)
     base = run_kernel(arrays_k, track, standing_start, extra)
     zones = planning_zones(base, track)

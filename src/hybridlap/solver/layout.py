@@ -38,7 +38,8 @@ FUEL_DT = 29           # inverse spacing [1/(N·m)]
 BRAKE_TO_LATERAL = 30  # mu_braking / mu_lateral [-] (same load sensitivity)
 BRAKE_FRONT = 31       # front share of friction braking (brake balance) [-]
 TRACTION_TO_LATERAL = 32  # mu_traction / mu_lateral [-] (same load sensitivity)
-N_PARAMS = 33
+OVERRUN_FLOW = 33      # fuel flow with the throttle closed [kg/s]
+N_PARAMS = 34
 
 # ---- KERS parameter tuple (kernel argument ``kp``), SI units ----
 K_ON = 0               # 1 when a KERS is fitted

@@ -75,8 +75,11 @@ def fuel_flow_table(car: Car) -> tuple[np.ndarray, float, float, float, float]:
     """Fuel mass flow [kg/s] on a uniform (engine speed, torque) grid.
 
     Flow = BSFC · T · ω; BSFC is interpolated bilinearly in the map and held
-    at its edges; between zero torque and the map's lowest torque the flow runs
-    linearly from the overrun flow.
+    at its edges. Below the map's lowest torque the flow follows the line
+    through its two lowest torques down to zero brake torque (the Willans
+    line: the engine still burns the fuel of its own friction there, clamped at
+    zero). Closed throttle (no brake torque) is the overrun flow, which
+    :func:`hybridlap.models.powertrain.fuel_mass_flow` takes separately.
     """
     fm = car.engine.fuel_map
     rpm = np.asarray(fm.speed_rpm)
@@ -94,12 +97,16 @@ def fuel_flow_table(car: Car) -> tuple[np.ndarray, float, float, float, float]:
     b = interp(np.stack([rr.ravel(), tt.ravel()], axis=1)).reshape(rr.shape)
     omega = rpm_grid[:, None] * RPM
     flow = b * tq_grid[None, :] * omega / 3.6e9
-    # below the map's lowest torque the flow runs linearly down to the overrun flow
-    overrun = fm.overrun_fuel_flow_gs / 1000.0
-    flow_at_min = b[:, 0] * tq[0] * rpm_grid * RPM / 3.6e9
+    # below the map's lowest torque: the line through its two lowest torques
+    w = rpm_grid * RPM
+    b_lo = np.array([np.interp(r, rpm, bsfc[:, 0]) for r in rpm_grid])
+    b_hi = np.array([np.interp(r, rpm, bsfc[:, 1]) for r in rpm_grid])
+    f_lo = b_lo * tq[0] * w / 3.6e9
+    f_hi = b_hi * tq[1] * w / 3.6e9
+    slope = (f_hi - f_lo) / (tq[1] - tq[0])
     low = tq_grid < tq[0]
-    frac = tq_grid[low] / tq[0]
-    flow[:, low] = overrun * (1.0 - frac)[None, :] + flow_at_min[:, None] * frac[None, :]
+    flow[:, low] = np.maximum(f_lo[:, None] + slope[:, None] * (tq_grid[low] - tq[0])[None, :],
+                              0.0)
     return flow, 0.0, d_rpm * RPM, 0.0, d_tq
 
 
@@ -168,6 +175,7 @@ def pack_car(car: Car, mass: float | None = None) -> CarArrays:
     p[L.FUEL_W0], p[L.FUEL_DW], p[L.FUEL_T0], p[L.FUEL_DT] = w0, 1.0 / dw, t0, 1.0 / dt
     p[L.BRAKE_TO_LATERAL] = t.mu_braking / t.mu_lateral
     p[L.BRAKE_FRONT] = car.brakes.balance_front
+    p[L.OVERRUN_FLOW] = car.engine.fuel_map.overrun_fuel_flow_gs / 1000.0
     p[L.TRACTION_TO_LATERAL] = t.mu_traction / t.mu_lateral
 
     return CarArrays(p=p, lift_area=lift_tab, drag_area=drag_tab, torque=torque_tab,

@@ -1,0 +1,299 @@
+"""FCO: the KERS split that burns the least fuel at an unchanged speed profile.
+
+SAE 2008-01-2964, "Fuel consumption optimization". The problem, its
+discretisation and the Bellman recursion are written out in
+:mod:`hybridlap.optimisers.fco_kernel`. This module is the public layer: an
+:class:`FCOProblem`, its :meth:`~FCOProblem.solve` step and an
+:class:`FCOResult`, plus :func:`optimise_fuel`, the one-call wrapper.
+"""
+
+from __future__ import annotations
+
+import logging
+import time as _time
+import warnings
+from dataclasses import dataclass, field
+from functools import cached_property
+
+import numpy as np
+import pandas as pd
+
+from ..exceptions import ConfigError, InfeasibleError, input_error
+from ..kers import load_kers, load_rules, pack_kers
+from ..solver import layout as L
+from ..solver.lap import LapArrays, kers_car, packed, run_kernel
+from ..solver.kernel import lap_channels
+from ..solver.lap import road_factors_of
+from ..track import Track
+from ..vehicle import Car
+from .fco_kernel import KIND_BRAKING, KIND_TRACTION, fco_dynamic_programme, segment_limits, step_state
+
+log = logging.getLogger("hybridlap")
+
+FUEL_DENSITY = 0.75
+"""Fuel density for litres [kg/L]; the FIA fuel specification allows 0.720-0.775."""
+
+
+@dataclass
+class FCOProblem:
+    """Least-fuel KERS deployment at the speed profile of the lap without KERS.
+
+    Parameters
+    ----------
+    car : Car
+        The car (the KERS mass and inertia are added to it).
+    track : Track
+        The circuit.
+    kers : str or layout
+        KERS layout, default ``"E2"``.
+    rules : str or Rules
+        Rule set, default ``"fia-2009"``.
+    energy_step : float
+        State grid step ΔE [J], default 4 kJ (100 levels over 400 kJ).
+    power_levels : int
+        Decision levels from 0 % to 100 % of the KERS force, default 21.
+    bucket : {"auto", "released", "store"}
+        The state: energy released (the paper's), store energy, or ``auto``:
+        released energy when the release limit binds before the store's window
+        does, else the store energy.
+    charge_sustaining : bool
+        Require the store to end the lap at least as full as it started.
+    initial_soc : float, optional
+        Store state of charge at the start [0-1]; default the layout's.
+    """
+
+    car: Car
+    track: Track
+    kers: object = "E2"
+    rules: object = "fia-2009"
+    energy_step: float = 4e3
+    power_levels: int = 21
+    bucket: str = "auto"
+    charge_sustaining: bool = False
+    initial_soc: float | None = None
+
+    def __post_init__(self) -> None:
+        if not (np.isfinite(self.energy_step) and self.energy_step > 0):
+            raise input_error(ConfigError, "FCO", "energy_step", self.energy_step, "must be > 0")
+        if int(self.power_levels) != self.power_levels or self.power_levels < 2:
+            raise input_error(ConfigError, "FCO", "power_levels", self.power_levels,
+                              "must be an integer >= 2")
+        if self.bucket not in ("auto", "released", "store"):
+            raise input_error(ConfigError, "FCO", "bucket", self.bucket,
+                              "must be auto, released or store")
+        self.layout = load_kers(self.kers) if isinstance(self.kers, str) else self.kers
+        self.rule_set = load_rules(self.rules) if isinstance(self.rules, str) else self.rules
+        self.car_k = kers_car(self.car, self.layout)
+        self.arrays = packed(self.car_k)
+        self.kers_arrays = pack_kers(self.layout, self.rule_set, self.car_k, self.initial_soc)
+        nb = self._span() / self.energy_step
+        if nb > 20000:
+            raise input_error(ConfigError, "FCO", "energy_step", self.energy_step,
+                              f"gives {nb:.0f} state levels; use a larger step")
+
+    def _bucket_store(self) -> bool:
+        if self.bucket != "auto":
+            return self.bucket == "store"
+        kp = self.kers_arrays.kp
+        window = kp[L.K_E_MAX] - kp[L.K_E_MIN]
+        release_store = kp[L.R_RELEASE] if kp[L.R_RELEASE_AT_STORE] == 1.0 else kp[L.R_RELEASE] / 0.8
+        return not release_store < window
+
+    def _span(self) -> float:
+        kp = self.kers_arrays.kp
+        if self._bucket_store():
+            return kp[L.K_E_MAX] - kp[L.K_E_MIN]
+        return kp[L.R_RELEASE]
+
+    @cached_property
+    def base(self) -> LapArrays:
+        """The merged lap without KERS of the car with its KERS fitted."""
+        return run_kernel(self.arrays, self.track)
+
+    @cached_property
+    def segments(self) -> dict:
+        """Per-segment inputs of the DP (see :func:`segment_limits`)."""
+        b, a, k = self.base, self.arrays, self.kers_arrays
+        n = self.track.n_segments
+        out = {"kind": np.zeros(n, dtype=np.int64), "engine_force": np.zeros(n),
+               "f_max": np.zeros(n), "eta": np.ones(n), "omega_m": np.zeros(n)}
+        segment_limits(a.params, k.kp, k.efficiency, a.braking_torque, k.power_cap,
+                       a.total_ratios, self.track.step, b.speed, b.eval_speed, b.gear, b.mode,
+                       b.force, b.engine_force_available, np.zeros(n), out["kind"],
+                       out["engine_force"], out["f_max"], out["eta"], out["omega_m"])
+        r = self.car_k.geometry.wheel_radius_m
+        out["torque_per_force"] = r / (a.total_ratios[b.gear] * self.car_k.gearbox.efficiency)
+        return out
+
+    def evaluate(self, kers_force: np.ndarray) -> dict:
+        """Fuel and store of a given KERS force per segment on this problem's lap.
+
+        The forces run through the same store and rule model as the DP; the
+        fuel is recomputed from the car's fuel map with the engine giving the
+        rest of each segment's force (:func:`hybridlap.solver.kernel.lap_channels`).
+        Returns the lap time [s], fuel [kg], the store energy at the nodes [J],
+        and the energy released and recovered [J].
+        """
+        s, b, k = self.segments, self.base, self.kers_arrays
+        n = self.track.n_segments
+        kf = np.asarray(kers_force, dtype=float)
+        energy = np.empty(n + 1)
+        energy[0] = k.initial_energy
+        used = np.zeros(n)
+        e, r, c = k.initial_energy, 0.0, 0.0
+        for i in range(n):
+            req = max(kf[i], 0.0) if s["kind"][i] == KIND_TRACTION else s["f_max"][i]
+            u, e, r, c = step_state(k.kp, s["kind"][i], self.track.step, b.dt[i], s["f_max"][i],
+                                    s["eta"][i], s["omega_m"][i], req, e, r, c)
+            used[i] = u
+            energy[i + 1] = e
+        deploy = np.maximum(used, 0.0)
+        a = self.arrays
+        dt, ax, ay, w, tq, thr, flow = (np.empty(n) for _ in range(7))
+        lap_time, fuel = lap_channels(self.track.step, road_factors_of(self.track), a.params,
+                                      a.fuel_flow, a.total_ratios, deploy, b.speed, b.gear,
+                                      b.force, b.engine_force_available, dt, ax, ay, w, tq, thr,
+                                      flow)
+        return {"lap_time": lap_time, "fuel": fuel, "store_energy": energy, "released": r,
+                "recovered": c, "kers_force": used, "fuel_mass_flow": flow,
+                "engine_torque": tq, "engine_speed": w}
+
+    def solve(self) -> "FCOResult":
+        """Run the dynamic programme; see :mod:`hybridlap.optimisers.fco_kernel`."""
+        t0 = _time.perf_counter()
+        s, b, a, k = self.segments, self.base, self.arrays, self.kers_arrays
+        n = self.track.n_segments
+        force = np.zeros(n)
+        fuel, levels, evaluated = fco_dynamic_programme(
+            a.params, a.fuel_flow, k.kp, self.track.step, s["kind"], b.dt, b.engine_speed,
+            s["engine_force"], s["torque_per_force"], s["f_max"], s["eta"], s["omega_m"],
+            k.initial_energy, int(self.power_levels), float(self.energy_step),
+            self._bucket_store(), bool(self.charge_sustaining), force)
+        runtime = _time.perf_counter() - t0
+        if not np.isfinite(fuel):
+            raise InfeasibleError("FCO: no deployment keeps the store charge-sustaining "
+                                  "on this lap")
+        check = self.evaluate(force)
+        if abs(check["fuel"] - fuel) > 1e-9 * max(fuel, 1e-12):
+            warnings.warn(f"FCO: re-evaluated fuel {check['fuel']:.9f} kg differs from the DP's "
+                          f"{fuel:.9f} kg", RuntimeWarning, stacklevel=2)
+        log.info("FCO on %s: %.4f kg -> %.4f kg in %.3f s", self.track.name, b.fuel_used,
+                 check["fuel"], runtime)
+        return FCOResult(self, force, check, levels, evaluated, runtime)
+
+
+@dataclass
+class FCOResult:
+    """The least-fuel KERS deployment.
+
+    Attributes
+    ----------
+    fuel_no_kers, fuel_fco : float
+        Lap fuel without and with the optimal KERS use [kg].
+    saving_pct : float
+        (1 − fuel_fco / fuel_no_kers) · 100.
+    kers_force : ndarray
+        Optimal KERS force per segment at the wheels [N] (> 0 deploying, < 0 harvesting).
+    lap_time, lap_time_no_kers : float
+        [s]; equal, since the speed profile is kept.
+    runtime : float
+        [s] of the dynamic programme.
+    levels, evaluated : int
+        State levels and (state, decision) pairs evaluated.
+    """
+
+    problem: FCOProblem
+    kers_force: np.ndarray
+    evaluation: dict
+    levels: int
+    evaluated: int
+    runtime: float
+    success: bool = field(default=True)
+
+    @property
+    def fuel_no_kers(self) -> float:
+        return self.problem.base.fuel_used
+
+    @property
+    def fuel_fco(self) -> float:
+        return float(self.evaluation["fuel"])
+
+    @property
+    def saving_pct(self) -> float:
+        return (1.0 - self.fuel_fco / self.fuel_no_kers) * 100.0
+
+    @property
+    def lap_time(self) -> float:
+        return float(self.evaluation["lap_time"])
+
+    @property
+    def lap_time_no_kers(self) -> float:
+        return self.problem.base.lap_time
+
+    @property
+    def kers_power(self) -> np.ndarray:
+        """KERS power at the wheels per segment [W]."""
+        v = self.problem.base.speed
+        return self.kers_force * 0.5 * (v[:-1] + v[1:])
+
+    @property
+    def state_of_charge(self) -> np.ndarray:
+        """Store state of charge at the nodes [-]."""
+        return self.problem.kers_arrays.soc(self.evaluation["store_energy"])
+
+    @cached_property
+    def channels(self) -> pd.DataFrame:
+        """Per segment: distance, speed, KERS power, SOC, fuel flow with and without KERS,
+        fuel consumption in l/100 km with and without KERS (the paper's Fig. 12)."""
+        p, b = self.problem, self.problem.base
+        n = p.track.n_segments
+        v = 0.5 * (b.speed[:-1] + b.speed[1:])
+        per_100km = 1e5 / FUEL_DENSITY
+        return pd.DataFrame({
+            "distance": p.track.distance[:n],
+            "speed": b.speed[:n],
+            "kers_force": self.kers_force,
+            "kers_power": self.kers_power,
+            "state_of_charge": self.state_of_charge[:n],
+            "engine_speed": b.engine_speed,
+            "engine_torque_no_kers": b.engine_torque,
+            "engine_torque_fco": self.evaluation["engine_torque"],
+            "fuel_mass_flow_no_kers": b.fuel_mass_flow,
+            "fuel_mass_flow_fco": self.evaluation["fuel_mass_flow"],
+            "fuel_l_per_100km_no_kers": b.fuel_mass_flow / v * per_100km,
+            "fuel_l_per_100km_fco": self.evaluation["fuel_mass_flow"] / v * per_100km,
+        })
+
+    def summary(self) -> dict:
+        """Headline figures in the CLI's JSON units."""
+        p = self.problem
+        return {
+            "car": p.car_k.name, "track": p.track.name, "kers": p.layout.name,
+            "rules": p.rule_set.name,
+            "fuel_no_kers_kg": round(self.fuel_no_kers, 6),
+            "fuel_fco_kg": round(self.fuel_fco, 6),
+            "saving_pct": round(self.saving_pct, 4),
+            "lap_time_s": round(self.lap_time, 4),
+            "lap_time_no_kers_s": round(self.lap_time_no_kers, 4),
+            "kers_released_kj": round(self.evaluation["released"] / 1e3, 3),
+            "kers_recovered_kj": round(self.evaluation["recovered"] / 1e3, 3),
+            "soc_start": round(float(self.state_of_charge[0]), 5),
+            "soc_end": round(float(self.state_of_charge[-1]), 5),
+            "energy_step_kj": p.energy_step / 1e3,
+            "power_levels": int(p.power_levels),
+            "state": "store" if p._bucket_store() else "released",
+            "state_levels": int(self.levels),
+            "states_evaluated": int(self.evaluated),
+            "charge_sustaining": bool(p.charge_sustaining),
+            "runtime_s": round(self.runtime, 4),
+        }
+
+    def plot(self):
+        """The paper's Fig. 12 (fuel consumption along the lap) as a Figure."""
+        from ..plotting import plot_fco_fuel
+        return plot_fco_fuel(self)
+
+
+def optimise_fuel(car: Car, track: Track, **options) -> FCOResult:
+    """One call: ``FCOProblem(car, track, **options).solve()``."""
+    return FCOProblem(car, track, **options).solve()
