@@ -699,7 +699,7 @@ def engine_brake_force(v, g, p, ebrake_tab, total_ratios):
 
 @njit(cache=True, fastmath=FASTMATH)
 def forward_pass(ds, road, p, cla_tab, cda_tab, torque_tab, ebrake_tab, total_ratios, meq_tab,
-                 extra_force, vb, vb_eval, v_start, join_clamped,
+                 extra_force, vb, vb_eval, v_start, join_clamped, i_start, stop_after,
                  kp, eff_tab, cap_tab, request, budget_zone, budget, state,
                  out_v, out_gear, out_fx, out_favail, out_resist, out_mode, out_clamped,
                  out_eval, out_kers, out_store, out_ebrake, out_front, out_rear, out_rear_cap):
@@ -711,7 +711,9 @@ def forward_pass(ds, road, p, cla_tab, cda_tab, torque_tab, ebrake_tab, total_ra
     reverse braking lap used (``vb_eval``), so that braking there is exactly at
     the friction limit; ``out_eval`` records that speed per segment [m/s].
 
-    Runs from node 0 at ``v_start`` [m/s]. Without KERS (``kp[K_ON] == 0``)
+    Runs from node ``i_start`` at ``v_start`` [m/s] to the end of the lap or,
+    when ``stop_after`` ≥ 0, to the first node at or after it that sits on the
+    envelope (a zone's run, for the lap-time optimiser). Without KERS (``kp[K_ON] == 0``)
     and when ``join_clamped`` is given (length N+1, from an earlier pass), it
     stops at the first node where both this pass and that one sit on the
     envelope, since from there they are the same; pass an empty array to run
@@ -754,13 +756,14 @@ def forward_pass(ds, road, p, cla_tab, cda_tab, torque_tab, ebrake_tab, total_ra
     recovery_at_store = kp[L.R_RECOVERY_AT_STORE] == 1.0
     n_zones = budget.shape[0]
     zone_spent = np.zeros(n_zones)
-    v = v_start if v_start < vb[0] else vb[0]
+    v = v_start if v_start < vb[i_start] else vb[i_start]
     if v < MIN_SPEED:
         v = MIN_SPEED
-    out_v[0] = v
-    out_clamped[0] = 1 if v >= vb[0] else 0
+    out_v[i_start] = v
+    out_clamped[i_start] = 1 if v >= vb[i_start] else 0
     if kers:
-        out_store[0] = energy
+        out_store[i_start] = energy
+    smart = kp[L.K_SMART] == 1.0
     fresh = True
     g = 0
     timer = 0.0
@@ -769,7 +772,7 @@ def forward_pass(ds, road, p, cla_tab, cda_tab, torque_tab, ebrake_tab, total_ra
     gains = transfer_gains(p, meq_tab)
     w = 0.0
     dv_prev = 0.0
-    for i in range(n):
+    for i in range(i_start, n):
         # forces at the segment's mid speed, extrapolated from the last step while
         # the car accelerates smoothly in one gear (second order); at a zone start,
         # after a shift or on the envelope, at the entry speed (first order)
@@ -820,7 +823,9 @@ def forward_pass(ds, road, p, cla_tab, cda_tab, torque_tab, ebrake_tab, total_ra
                 share = 1.0 - timer / dt_est if timer < dt_est else 0.0
                 favail *= share
             ftrac = favail + extra_force[i]
-            if kers and request[i] > 0.0:
+            if kers and request[i] > 0.0 and not (
+                    smart and traction_force(ftrac, fy, nb, fz, p, gains[g], resist) < ftrac):
+                # (smart: no deployment where the engine alone already saturates the tyres)
                 fk, omega_m, eta_t = kers_machine(v, g, w, p, kp, total_ratios, energy, True)
                 if kp[L.K_POSITION] == 0.0:
                     fk *= share                    # E1 torque is interrupted by shifts
@@ -1029,7 +1034,8 @@ def forward_pass(ds, road, p, cla_tab, cda_tab, torque_tab, ebrake_tab, total_ra
         dv_prev = vn - v if (not fresh and not shifted and mode == L.MODE_TRACTION
                              and g == out_gear[i]) else 0.0
         v = vn
-        if check_join and fresh and join_clamped[i + 1] == 1:
+        if (check_join and fresh and join_clamped[i + 1] == 1) or (
+                stop_after >= 0 and fresh and i + 1 >= stop_after):
             state[L.S_ENERGY] = energy
             state[L.S_RELEASED] = released
             state[L.S_RECOVERED] = recovered
@@ -1099,7 +1105,7 @@ def simulate_lap_kernel(ds, road, p, cla_tab, cda_tab, torque_tab, ebrake_tab, t
     no_join = np.empty(0, dtype=np.int8)
     stand = work_clamped[0]
     forward_pass(ds, road, p, cla_tab, cda_tab, torque_tab, ebrake_tab, total_ratios, meq_tab,
-                 extra_force, out_vb, out_vb_eval, 0.0, no_join, kp, eff, cap, req, bz, bud,
+                 extra_force, out_vb, out_vb_eval, 0.0, no_join, 0, -1, kp, eff, cap, req, bz, bud,
                  state, out_v, out_gear, out_fx, out_favail, out_resist, out_mode, stand,
                  out_eval, empty, empty, empty, empty, empty, empty)
     if standing_start:
@@ -1110,7 +1116,8 @@ def simulate_lap_kernel(ds, road, p, cla_tab, cda_tab, torque_tab, ebrake_tab, t
         v0 = out_v[n]
         passes += 1
         forward_pass(ds, road, p, cla_tab, cda_tab, torque_tab, ebrake_tab, total_ratios,
-                     meq_tab, extra_force, out_vb, out_vb_eval, v0, stand, kp, eff, cap, req, bz,
+                     meq_tab, extra_force, out_vb, out_vb_eval, v0, stand, 0, -1, kp, eff, cap, req,
+                     bz,
                      bud, state, out_v, out_gear, out_fx, out_favail, out_resist, out_mode, fly,
                      out_eval, empty, empty, empty, empty, empty, empty)
         if abs(out_v[n] - out_v[0]) <= 1e-9 * (1.0 + out_v[0]):
@@ -1149,7 +1156,7 @@ def kers_lap_kernel(ds, road, p, cla_tab, cda_tab, torque_tab, ebrake_tab, total
         passes += 1
         state[:] = initial
         forward_pass(ds, road, p, cla_tab, cda_tab, torque_tab, ebrake_tab, total_ratios,
-                     meq_tab, extra_force, vb, vb_eval, v0, no_join, kp, eff_tab, cap_tab,
+                     meq_tab, extra_force, vb, vb_eval, v0, no_join, 0, -1, kp, eff_tab, cap_tab,
                      request, budget_zone, budget, state, out_v, out_gear, out_fx, out_favail,
                      out_resist, out_mode, work_clamped, out_eval, out_kers, out_store,
                      out_ebrake, out_front, out_rear, out_rear_cap)

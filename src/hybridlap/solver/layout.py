@@ -70,7 +70,8 @@ R_RECOVERY_AT_STORE = 24  # 1: measured into the store, 0: at the wheels
 R_CAP_V0 = 25          # speed power-cap table grid origin [m/s]
 R_CAP_DV = 26          # inverse spacing [s/m]
 K_ENFORCE_REAR = 27    # 1: KERS harvest is cut to keep the rear axle within its friction limit
-N_KERS_PARAMS = 28
+K_SMART = 28           # 1: no deployment where the engine alone saturates the rear tyres
+N_KERS_PARAMS = 29
 
 # KERS state vector (kernel argument ``state``)
 S_ENERGY = 0           # stored energy, absolute [J]

@@ -1,0 +1,408 @@
+"""LTO: the KERS deployment over the traction zones that gives the fastest lap.
+
+SAE 2008-01-2964, "Lap time optimization". Two solvers share one problem:
+
+``method="brute-force"`` (the paper's reference)
+    The traction zones are ordered by length and the ``zones`` longest kept.
+    Every distribution of the lap's KERS energy over them in steps of
+    ``energy_unit`` (a share of the lap limit) is simulated as a full KERS lap,
+    deploying in each zone from its start at maximum power until its share is
+    spent; the best is kept. With 8 zones and 10 % steps that is C(17, 7) =
+    19,448 laps, run in parallel over the machine's cores.
+
+``method="exact"``
+    Chosen because the lap decomposes. A traction zone ends in a braking
+    zone that brings the car back onto the braking envelope at the next apex,
+    where its speed is the same whatever was deployed before; from there the
+    lap is the same again. The time a zone saves therefore depends only on
+    the energy it gets, and the lap's optimum is a sharing of the energy
+    between zones: a dynamic programme over zones on each zone's
+    time-against-energy curve (:func:`hybridlap.optimisers.lto_kernel.allocate`),
+    here at ``resolution`` (1 kJ by default) over **all** the zones. Within a
+    zone the deployment is bang-bang at maximum power from the zone start,
+    which is what Pontryagin's principle gives for a time gain per joule that
+    falls as the speed rises (about 1 / v³), except that it skips the segments
+    where the engine alone already saturates the rear tyres: energy there
+    only replaces engine force and buys no time.
+
+    The decomposition fails where a zone does not end on the envelope. On a
+    flying lap that is the zone cut by the start line: its two parts are one
+    straight, so the first zone's start speed depends on the last zone's
+    deployment. The solver detects this by simulating the full lap with the
+    allocation and comparing its time with the curves' prediction; where they
+    differ it recomputes the curves of the zones whose start speed changed at
+    the speeds of the simulated lap and allocates again, until the allocation
+    repeats, keeping the fastest lap simulated. The store's state is checked
+    by that full lap too (zones are run with the store at its initial
+    energy).
+"""
+
+from __future__ import annotations
+
+import itertools
+import logging
+import math
+import os
+import time as _time
+from dataclasses import dataclass, field
+
+import numpy as np
+import pandas as pd
+
+from ..exceptions import ConfigError, input_error
+from ..kers import load_kers, load_rules, pack_kers
+from ..kers.pack import KersArrays
+from ..kers.plan import DeploymentPlan, zone_plan
+from ..solver import layout as L
+from ..solver.lap import (LapArrays, KersLapArrays, kers_car, packed, planning_zones,
+                          road_factors_of, run_kernel, run_kers_kernel)
+from ..track import Track
+from ..vehicle import Car
+from .lto_kernel import allocate, kers_lap_scratch, kers_lap_time, zone_time_curves
+
+log = logging.getLogger("hybridlap")
+
+
+def compositions(total: int, parts: int):
+    """Every way to write ``total`` as an ordered sum of ``parts`` integers ≥ 0."""
+    for bars in itertools.combinations(range(total + parts - 1), parts - 1):
+        prev = -1
+        out = []
+        for b in bars:
+            out.append(b - prev - 1)
+            prev = b
+        out.append(total + parts - 1 - prev - 1)
+        yield tuple(out)
+
+
+def count_compositions(total: int, parts: int) -> int:
+    """C(total + parts − 1, parts − 1)."""
+    return math.comb(total + parts - 1, parts - 1)
+
+
+@dataclass
+class LTOProblem:
+    """Fastest-lap KERS deployment.
+
+    Parameters
+    ----------
+    car, track : Car, Track
+    kers, rules : str or loaded objects
+        Default ``"E2"`` and ``"fia-2009"``.
+    zones : int
+        Brute force: how many of the longest traction zones to use (default 8).
+    energy_unit : float
+        Brute force: the energy step as a share of the lap limit (default 0.1).
+    resolution : float
+        Exact method: the energy grid [J] (default 1 kJ).
+    initial_soc : float, optional
+        Store state of charge at the start [0-1].
+    workers : int, optional
+        Processes for the brute force (default: the machine's cores).
+    """
+
+    car: Car
+    track: Track
+    kers: object = "E2"
+    rules: object = "fia-2009"
+    zones: int = 8
+    energy_unit: float = 0.1
+    resolution: float = 1e3
+    initial_soc: float | None = None
+    workers: int | None = None
+
+    def __post_init__(self) -> None:
+        if int(self.zones) != self.zones or self.zones < 1:
+            raise input_error(ConfigError, "LTO", "zones", self.zones, "must be an integer >= 1")
+        steps = 1.0 / self.energy_unit if self.energy_unit > 0 else math.inf
+        if not (0 < self.energy_unit <= 1) or abs(steps - round(steps)) > 1e-9:
+            raise input_error(ConfigError, "LTO", "energy_unit", self.energy_unit,
+                              "must divide 1 (e.g. 0.1 for 10 %)")
+        if not (np.isfinite(self.resolution) and self.resolution > 0):
+            raise input_error(ConfigError, "LTO", "resolution", self.resolution, "must be > 0")
+        self.layout = load_kers(self.kers) if isinstance(self.kers, str) else self.kers
+        self.rule_set = load_rules(self.rules) if isinstance(self.rules, str) else self.rules
+        self.car_k = kers_car(self.car, self.layout)
+        self.arrays = packed(self.car_k)
+        self.kers_arrays = pack_kers(self.layout, self.rule_set, self.car_k, self.initial_soc)
+        self.smart_arrays = _with_smart(self.kers_arrays)
+        self.base = run_kernel(self.arrays, self.track)
+        self.zone_table = planning_zones(self.base, self.track)
+        if self.zone_table.empty:
+            raise input_error(ConfigError, "LTO", "track", self.track.name, "has no traction zone")
+        self.lap_energy = float(self.kers_arrays.kp[L.R_RELEASE])
+        if not math.isfinite(self.lap_energy):
+            self.lap_energy = self.kers_arrays.usable_energy
+
+    # ------------------------------------------------------------------ evaluation
+    def lap(self, plan: DeploymentPlan, smart: bool = False) -> tuple[LapArrays, KersLapArrays]:
+        """Simulate the KERS lap of a plan on this problem."""
+        k = self.smart_arrays if smart else self.kers_arrays
+        return run_kers_kernel(self.arrays, self.track, self.base, k, plan.request,
+                               plan.budget_zone, plan.budget, k.initial_energy)
+
+    def shares_plan(self, zone_numbers: list[int], shares: list[float]) -> DeploymentPlan:
+        return zone_plan(self.zone_table, self.track.n_segments, zone_numbers, shares,
+                         self.lap_energy)
+
+    def longest_zones(self, count: int) -> list[int]:
+        """The ``count`` longest traction zones, by their 1-based numbers, longest first."""
+        z = self.zone_table.sort_values("length", ascending=False).head(count)
+        return [int(x) for x in z["zone"]]
+
+    # ------------------------------------------------------------------ solve
+    def solve(self, method: str = "exact", progress=None) -> "LTOResult":
+        """Solve with ``method`` ``"brute-force"`` or ``"exact"``.
+
+        ``progress``: optional callable ``(done, total)`` for progress reports.
+        """
+        if method == "brute-force":
+            return self._brute_force(progress)
+        if method == "exact":
+            return self._exact()
+        raise input_error(ConfigError, "LTO", "method", method,
+                          "must be 'brute-force' or 'exact'")
+
+    def _brute_force(self, progress) -> "LTOResult":
+        t0 = _time.perf_counter()
+        numbers = self.longest_zones(int(self.zones))
+        steps = int(round(1.0 / self.energy_unit))
+        total = count_compositions(steps, len(numbers))
+        workers = self.workers or os.cpu_count() or 1
+        best_time, best_parts = math.inf, None
+        done = 0
+        for parts, lap_time in _run_brute_force(self, numbers, steps, workers):
+            done += 1
+            if lap_time < best_time:
+                best_time, best_parts = lap_time, parts
+            if progress is not None and (done % 256 == 0 or done == total):
+                progress(done, total)
+        shares = [p / steps for p in best_parts]
+        plan = self.shares_plan(numbers, shares)
+        lap, ka = self.lap(plan)
+        runtime = _time.perf_counter() - t0
+        return LTOResult(self, "brute-force", plan, lap, ka, laps_simulated=total + 1,
+                         runtime=runtime, zone_numbers=numbers, zone_energy=[
+                             s * self.lap_energy for s in shares])
+
+    def _exact(self) -> "LTOResult":
+        t0 = _time.perf_counter()
+        zt = self.zone_table
+        n = self.track.n_segments
+        starts_all = zt["start_index"].to_numpy(np.int64)
+        ends_all = zt["end_index"].to_numpy(np.int64)
+        # each zone's run ends at the apex after its braking zone: the next zone's start
+        stops_all = np.append(starts_all[1:], n).astype(np.int64)
+        # a flying lap's straight cut by the line: the last zone goes on into the first
+        wraps = (len(zt) > 1 and ends_all[-1] == n and starts_all[0] == 0
+                 and self.base.speed[0] < self.base.braking_envelope[0])
+        keep = np.arange(1, len(zt)) if wraps else np.arange(len(zt))
+        starts, ends, stops = starts_all[keep], ends_all[keep], stops_all[keep]
+        fs = np.full(keep.size, -1, dtype=np.int64)
+        fe = np.full(keep.size, -1, dtype=np.int64)
+        fstop = np.full(keep.size, -1, dtype=np.int64)
+        stops = stops.copy()
+        if wraps:
+            stops[-1] = -1
+            fs[-1], fe[-1], fstop[-1] = starts_all[0], ends_all[0], stops_all[0]
+        unit = float(self.resolution)
+        units_total = int(math.floor(self.lap_energy / unit + 1e-9))
+        speeds = self.base.speed[starts].copy()
+        a, k = self.arrays, self.smart_arrays
+        road = road_factors_of(self.track)
+        nz = keep.size
+        times = np.zeros((nz, units_total + 1))
+        released = np.zeros((nz, units_total + 1))
+        first = np.zeros((nz, units_total + 1))
+        runs = 0
+        computed_speed = np.full(nz, np.nan)
+        best = None
+        seen = set()
+        numbers = [int(z) for z in zt["zone"]]
+        for iteration in range(6):
+            todo = np.flatnonzero(~np.isclose(speeds, computed_speed, rtol=0.0, atol=1e-9))
+            if todo.size:
+                t_part = np.zeros((todo.size, units_total + 1))
+                r_part = np.zeros((todo.size, units_total + 1))
+                f_part = np.zeros((todo.size, units_total + 1))
+                runs += zone_time_curves(
+                    self.track.step, road, a.params, a.lift_area, a.drag_area, a.torque,
+                    a.braking_torque, a.total_ratios, a.equivalent_mass,
+                    self.base.braking_envelope, self.base.braking_eval_speed, k.kp,
+                    k.efficiency, k.power_cap, k.initial_energy, starts[todo], ends[todo],
+                    stops[todo], fs[todo], fe[todo], fstop[todo], speeds[todo], unit,
+                    units_total, t_part, r_part, f_part)
+                times[todo], released[todo], first[todo] = t_part, r_part, f_part
+                computed_speed[todo] = speeds[todo]
+            gain = times[:, :1] - times
+            units = np.zeros(nz, dtype=np.int64)
+            predicted = allocate(gain, units_total, units)
+            key = tuple(int(u) for u in units)
+            energy = np.zeros(len(zt))
+            for j, z in enumerate(keep):
+                e_total = units[j] * unit
+                if wraps and j == nz - 1:
+                    before = first[j, units[j]]
+                    energy[z] = before
+                    energy[0] = max(e_total - before, 0.0)
+                else:
+                    energy[z] = e_total
+            shares = list(energy / self.lap_energy)
+            plan = zone_plan(zt, n, numbers, shares, self.lap_energy, "exact allocation")
+            lap, ka = self.lap(plan, smart=True)
+            if best is None or lap.lap_time < best[1].lap_time:
+                best = (plan, lap, ka, energy.copy(), predicted)
+            mismatch = (self.base.lap_time - predicted) - lap.lap_time
+            log.debug("LTO exact iteration %d: predicted %.6f s, lap %.6f s", iteration,
+                      self.base.lap_time - predicted, lap.lap_time)
+            if abs(mismatch) < 1e-6 or key in seen:
+                break
+            seen.add(key)
+            speeds = lap.speed[starts].copy()
+        plan, lap, ka, energy, predicted = best
+        runtime = _time.perf_counter() - t0
+        return LTOResult(self, "exact", plan, lap, ka, laps_simulated=iteration + 1,
+                         runtime=runtime, zone_numbers=numbers,
+                         zone_energy=[float(e) for e in energy], zone_runs=runs,
+                         predicted_gain=float(predicted), zone_curves=(times, released))
+
+
+def _with_smart(k: KersArrays) -> KersArrays:
+    kp = list(k.kp)
+    kp[L.K_SMART] = 1.0
+    return KersArrays(tuple(kp), k.efficiency, k.power_cap, k.initial_energy, k.usable_energy)
+
+
+# ---------------------------------------------------------------------- brute force workers
+_WORKER: dict = {}
+
+
+def _worker_init(problem_state: tuple) -> None:
+    _WORKER["state"] = problem_state
+
+
+def _evaluate_batch(batch: list[tuple[int, ...]]) -> list[tuple[tuple[int, ...], float]]:
+    arrays, track, base, k, request, budget_zone, steps, lap_energy = _WORKER["state"]
+    if "scratch" not in _WORKER:
+        _WORKER["scratch"] = kers_lap_scratch(track.n_segments)
+        _WORKER["road"] = road_factors_of(track)
+    work, road = _WORKER["scratch"], _WORKER["road"]
+    a = arrays
+    out = []
+    budget = np.zeros(len(batch[0]))
+    for parts in batch:
+        for j, p in enumerate(parts):
+            budget[j] = p / steps * lap_energy
+        t = kers_lap_time(track.step, road, a.params, a.lift_area, a.drag_area, a.torque,
+                          a.braking_torque, a.total_ratios, a.equivalent_mass,
+                          base.braking_envelope, base.braking_eval_speed, float(base.speed[0]),
+                          k.kp, k.efficiency, k.power_cap, request, budget_zone, budget,
+                          k.initial_energy, work)
+        out.append((parts, t))
+    return out
+
+
+def _run_brute_force(problem: LTOProblem, numbers: list[int], steps: int, workers: int):
+    """Yield (parts, lap time) for every composition; in parallel when workers > 1."""
+    plan = problem.shares_plan(numbers, [0.0] * len(numbers))
+    state = (problem.arrays, problem.track, problem.base, problem.kers_arrays, plan.request,
+             plan.budget_zone, steps, problem.lap_energy)
+    comps = compositions(steps, len(numbers))
+    batch_size = 256
+
+    def batches():
+        while True:
+            chunk = list(itertools.islice(comps, batch_size))
+            if not chunk:
+                return
+            yield chunk
+
+    if workers <= 1:
+        _worker_init(state)
+        for chunk in batches():
+            yield from _evaluate_batch(chunk)
+        return
+    import multiprocessing as mp
+    ctx = mp.get_context("fork") if "fork" in mp.get_all_start_methods() else mp.get_context()
+    with ctx.Pool(workers, initializer=_worker_init, initargs=(state,)) as pool:
+        for result in pool.imap_unordered(_evaluate_batch, batches()):
+            yield from result
+
+
+@dataclass
+class LTOResult:
+    """The fastest deployment found.
+
+    Attributes
+    ----------
+    lap_time, lap_time_no_kers, gain : float
+        [s].
+    plan : DeploymentPlan
+        The deployment.
+    zone_table : DataFrame
+        The paper's Chart 1: zone, KERS energy [J] and share, start speed
+        [m/s], length [m], for the zones that get energy.
+    laps_simulated : int
+        Full laps simulated (exact: allocation iterations; its zone runs are
+        counted in ``zone_runs``).
+    runtime : float
+        [s].
+    """
+
+    problem: LTOProblem
+    method: str
+    plan: DeploymentPlan
+    lap: LapArrays
+    kers: KersLapArrays
+    laps_simulated: int
+    runtime: float
+    zone_numbers: list[int]
+    zone_energy: list[float]
+    zone_runs: int = 0
+    predicted_gain: float | None = None
+    zone_curves: tuple | None = None
+    success: bool = field(default=True)
+
+    @property
+    def lap_time(self) -> float:
+        return self.lap.lap_time
+
+    @property
+    def lap_time_no_kers(self) -> float:
+        return self.problem.base.lap_time
+
+    @property
+    def gain(self) -> float:
+        return self.lap_time_no_kers - self.lap_time
+
+    @property
+    def zone_table(self) -> pd.DataFrame:
+        zt = self.problem.zone_table.set_index("zone")
+        rows = []
+        for z, e in zip(self.zone_numbers, self.zone_energy):
+            if e <= 0:
+                continue
+            r = zt.loc[z]
+            rows.append({"zone": z, "kers_energy_j": e,
+                         "kers_energy_pct": 100.0 * e / self.problem.lap_energy,
+                         "start_distance_m": float(r["start_distance"]),
+                         "start_speed_mps": float(r["entry_speed"]),
+                         "length_m": float(r["length"])})
+        return pd.DataFrame(rows, columns=["zone", "kers_energy_j", "kers_energy_pct",
+                                           "start_distance_m", "start_speed_mps", "length_m"])
+
+    def summary(self) -> dict:
+        p = self.problem
+        return {
+            "car": p.car_k.name, "track": p.track.name, "kers": p.layout.name,
+            "rules": p.rule_set.name, "method": self.method,
+            "lap_time_s": round(self.lap_time, 4),
+            "lap_time_no_kers_s": round(self.lap_time_no_kers, 4),
+            "gain_s": round(self.gain, 4),
+            "kers_released_kj": round(self.kers.released / 1e3, 3),
+            "laps_simulated": int(self.laps_simulated),
+            "zone_runs": int(self.zone_runs),
+            "runtime_s": round(self.runtime, 4),
+            "zone_energy_kj": {str(z): round(e / 1e3, 3)
+                               for z, e in zip(self.zone_numbers, self.zone_energy) if e > 0},
+        }
