@@ -1,0 +1,174 @@
+"""The paper's KERS deployment studies (SAE 2008-01-2964, "Lap time optimization").
+
+Each function returns a pandas DataFrame (SI columns, plus km/h where a
+report wants it) that the CLI prints, saves and plots:
+
+- :func:`activation_point` — lap time against the distance from the zone start
+  to the activation point, 50 % of the energy in each straight of an oval
+  (Fig. 13);
+- :func:`power_rate` — lap time against the deployment power at equal energy;
+- :func:`initial_speed` — the same energy on two equal straights with different
+  entry speeds: speed profiles and the time difference (Fig. 14, Eq. 8);
+- :func:`gradient` — uphill against downhill deployment (Fig. 15);
+- :func:`zone_analysis` — the exact optimum's energy per zone on a circuit with
+  zone length and entry speed (Chart 1 and Fig. 16).
+
+The activation and power studies report two deployments: the paper's (from
+the activation point at the given power, also where the rear tyres are
+already at their limit, so the engine throttles back and the energy buys no
+time) and the tyre-aware one (the same, skipping those segments).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from ..kers.plan import DeploymentPlan
+from ..track import Track, load_track
+from ..vehicle import Car
+from .lto import LTOProblem
+
+
+def _zone_offset_plan(problem: LTOProblem, zones: list[int], shares: list[float],
+                      offsets: list[float]) -> DeploymentPlan:
+    """Deploy in each zone from ``offset`` [m] after its start until its share is spent."""
+    zt = problem.zone_table.set_index("zone")
+    n = problem.track.n_segments
+    request = np.zeros(n)
+    budget_zone = np.full(n, -1, dtype=np.int64)
+    budget = np.zeros(len(zones))
+    ds = problem.track.step
+    for j, (z, share, off) in enumerate(zip(zones, shares, offsets)):
+        s, e = int(zt.loc[z, "start_index"]), int(zt.loc[z, "end_index"])
+        first = min(s + int(round(off / ds)), e)
+        request[first:e] = np.inf
+        budget_zone[s:e] = j
+        budget[j] = share * problem.lap_energy
+    return DeploymentPlan(request, budget_zone, budget, "offset activation", tuple(zones),
+                          tuple(shares))
+
+
+def _straights(problem: LTOProblem, count: int) -> list[int]:
+    """The ``count`` longest zones in lap order (the straights of a constructed track)."""
+    return sorted(problem.longest_zones(count))
+
+
+def activation_point(car: Car, track: Track | None = None, kers="E2", rules="fia-2009",
+                     offsets: np.ndarray | None = None) -> pd.DataFrame:
+    """Lap time against the activation distance from each straight's start (Fig. 13).
+
+    50 % of the lap energy in each of the two straights of an oval (built-in
+    ``kers-oval`` unless ``track`` is given), activation ``offset`` [m] after the
+    zone start, then maximum power until the share is spent.
+    """
+    track = track or load_track("kers-oval")
+    problem = LTOProblem(car, track, kers=kers, rules=rules)
+    zones = _straights(problem, 2)
+    if offsets is None:
+        offsets = np.linspace(0.0, 600.0, 13)
+    rows = []
+    for off in offsets:
+        plan = _zone_offset_plan(problem, zones, [0.5, 0.5], [float(off)] * 2)
+        lap, ka = problem.lap(plan)
+        smart, _ = problem.lap(plan, smart=True)
+        rows.append({"activation_offset_m": float(off), "lap_time_s": lap.lap_time,
+                     "released_kj": ka.released / 1e3,
+                     "gain_s": problem.base.lap_time - lap.lap_time,
+                     "lap_time_tyre_aware_s": smart.lap_time,
+                     "gain_tyre_aware_s": problem.base.lap_time - smart.lap_time})
+    return pd.DataFrame(rows)
+
+
+def power_rate(car: Car, track: Track | None = None, kers="E2", rules="fia-2009",
+               powers_kw: np.ndarray | None = None) -> pd.DataFrame:
+    """Lap time against the deployment power at equal energy (the lap limit).
+
+    The rule power limit is varied; the plan deploys in the two longest zones
+    from their start, 50 % each.
+    """
+    from ..kers import load_rules
+
+    track = track or load_track("kers-oval")
+    base_rules = load_rules(rules) if isinstance(rules, str) else rules
+    if powers_kw is None:
+        powers_kw = np.array([10.0, 15.0, 20.0, 30.0, 40.0, 50.0, 60.0])
+    rows = []
+    for pk in powers_kw:
+        r = base_rules.model_copy(update={"power_limit_kw": float(pk)})
+        problem = LTOProblem(car, track, kers=kers, rules=r)
+        zones = _straights(problem, 2)
+        plan = problem.shares_plan(zones, [0.5, 0.5])
+        lap, ka = problem.lap(plan)
+        smart, _ = problem.lap(plan, smart=True)
+        rows.append({"power_kw": float(pk), "lap_time_s": lap.lap_time,
+                     "released_kj": ka.released / 1e3,
+                     "gain_s": problem.base.lap_time - lap.lap_time,
+                     "lap_time_tyre_aware_s": smart.lap_time,
+                     "gain_tyre_aware_s": problem.base.lap_time - smart.lap_time})
+    return pd.DataFrame(rows)
+
+
+def initial_speed(car: Car, track: Track | None = None, kers="E2",
+                  rules="fia-2009") -> tuple[pd.DataFrame, pd.DataFrame]:
+    """All the energy on one of two equal straights with different entry speeds (Fig. 14).
+
+    Returns the summary (one row per choice: zone, entry speed, lap time, gain
+    and the speed gain Eq. (8) predicts for the released energy at the entry
+    speed, Δv = sqrt(v0² + 2 ΔE / m_eq) − v0) and the speed profiles.
+    """
+    track = track or load_track("two-straights")
+    problem = LTOProblem(car, track, kers=kers, rules=rules)
+    zones = _straights(problem, 2)
+    zt = problem.zone_table.set_index("zone")
+    rows, profiles = [], {"distance_m": track.distance,
+                          "speed_no_kers_mps": problem.base.speed}
+    m_eq = float(problem.arrays.equivalent_mass[-1])
+    for z in zones:
+        lap, ka = problem.lap(problem.shares_plan([z], [1.0]))
+        v0 = float(zt.loc[z, "entry_speed"])
+        dv = np.sqrt(v0 ** 2 + 2.0 * ka.released / m_eq) - v0
+        rows.append({"zone": z, "entry_speed_kmh": v0 * 3.6, "length_m": float(zt.loc[z, "length"]),
+                     "lap_time_s": lap.lap_time, "gain_s": problem.base.lap_time - lap.lap_time,
+                     "released_kj": ka.released / 1e3, "eq8_speed_gain_kmh": dv * 3.6})
+        profiles[f"speed_zone{z}_mps"] = lap.speed
+    return pd.DataFrame(rows), pd.DataFrame(profiles)
+
+
+def gradient(car: Car, track: Track | None = None, kers="E2",
+             rules="fia-2009") -> pd.DataFrame:
+    """Uphill against downhill deployment on the built-in ``kers-hill`` (Fig. 15)."""
+    track = track or load_track("kers-hill")
+    problem = LTOProblem(car, track, kers=kers, rules=rules)
+    zones = _straights(problem, 2)
+    zt = problem.zone_table.set_index("zone")
+    rows = []
+    for z in zones:
+        s, e = int(zt.loc[z, "start_index"]), int(zt.loc[z, "end_index"])
+        slope = float(np.mean(track.gradient[s:e]))
+        lap, ka = problem.lap(problem.shares_plan([z], [1.0]))
+        rows.append({"zone": z, "mean_gradient_pct": 100.0 * np.tan(slope),
+                     "entry_speed_kmh": float(zt.loc[z, "entry_speed"]) * 3.6,
+                     "lap_time_s": lap.lap_time, "gain_s": problem.base.lap_time - lap.lap_time,
+                     "released_kj": ka.released / 1e3})
+    return pd.DataFrame(rows)
+
+
+def zone_analysis(car: Car, track: Track, kers="E2", rules="fia-2009") -> pd.DataFrame:
+    """The exact optimum's energy per traction zone with its length and entry speed
+    (the paper's Chart 1 and Fig. 16)."""
+    problem = LTOProblem(car, track, kers=kers, rules=rules)
+    result = problem.solve("exact")
+    zt = problem.zone_table.set_index("zone")
+    energy = dict(zip(result.zone_numbers, result.zone_energy))
+    rows = []
+    for z in zt.index:
+        rows.append({"zone": int(z), "start_distance_m": float(zt.loc[z, "start_distance"]),
+                     "length_m": float(zt.loc[z, "length"]),
+                     "entry_speed_kmh": float(zt.loc[z, "entry_speed"]) * 3.6,
+                     "kers_energy_kj": energy.get(int(z), 0.0) / 1e3,
+                     "kers_energy_pct": 100.0 * energy.get(int(z), 0.0) / problem.lap_energy})
+    out = pd.DataFrame(rows)
+    out.attrs["lap_time_s"] = result.lap_time
+    out.attrs["lap_time_no_kers_s"] = result.lap_time_no_kers
+    return out
