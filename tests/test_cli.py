@@ -22,7 +22,12 @@ from hybridlap.exceptions import TrackError
 pytestmark = pytest.mark.filterwarnings("error")
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
-PLOTS = ["speed.png", "track_map.png", "gear_rpm.png", "fuel_map.png"]
+PLOTS = ["speed.png", "track_map.png", "gear_rpm.png", "fuel_map.png", "braking_split.png"]
+KERS_PLOTS = ["state_of_charge.png"]
+KERS_CHANNEL_COLUMNS = ["kers_force_n", "kers_power_w", "store_energy_j", "state_of_charge"]
+KERS_KEYS = ["kers", "rules", "plan", "kers_released_kj", "kers_recovered_kj",
+             "lap_time_no_kers_s", "kers_gain_s", "lap_time_without_kers_hardware_s",
+             "net_gain_s", "fuel_used_no_kers_kg", "soc_start", "soc_end", "charge_sustaining"]
 CHANNEL_COLUMNS = [
     "distance_m", "time_s", "dt_s", "speed_mps", "speed_kmh", "longitudinal_acceleration_mps2",
     "lateral_acceleration_mps2", "curvature_1pm", "gear", "engine_speed_radps",
@@ -358,6 +363,131 @@ def test_format_lap_time():
     assert plotting.format_lap_time(91.0146) == "1:31.015"
     assert cli.format_lap_time(59.9996) == "1:00.000"
     assert cli.format_lap_time(5.25) == "0:05.250"
+
+
+# --------------------------------------------------------------------------- KERS
+
+def test_lap_kers_json_keys_and_channels(tmp_path):
+    out = tmp_path / "out"
+    status, stdout, stderr = run(["lap", "--kers", "E2", "--json", "--out", str(out), *FAST])
+    assert status == 0, stderr
+    assert stderr == ""
+    data = json.loads(stdout)
+    for key in KERS_KEYS:
+        assert key in data, key
+    assert data["kers"] == "E2" and data["rules"] == "fia-2009"
+    assert data["car"] == "f1-2009+E2"
+    assert 0 < data["kers_released_kj"] <= 400.0 + 1e-6
+    assert data["kers_recovered_kj"] > 0
+    assert data["kers_gain_s"] == pytest.approx(data["lap_time_no_kers_s"] - data["lap_time_s"],
+                                                abs=2e-4)
+    assert data == json.loads((out / "summary.json").read_text())
+    ch = pd.read_csv(out / "channels.csv")
+    assert list(ch.columns) == CHANNEL_COLUMNS + KERS_CHANNEL_COLUMNS
+    assert ch.notna().all().all()
+    assert ch["state_of_charge"].between(-1e-9, 1 + 1e-9).all()
+    assert ch["kers_force_n"].max() > 0 and ch["kers_force_n"].min() < 0
+
+
+def test_lap_kers_options_and_plots(tmp_path):
+    out = tmp_path / "out"
+    status, stdout, stderr = run(["lap", "--kers", "M1", "--rules", "fia-2014", "--plan",
+                                  "everywhere", "--initial-soc", "0.5", "--step", "5",
+                                  "--out", str(out)])
+    assert status == 0, stderr
+    assert "KERS released" in stdout and "M1" in stdout and "fia-2014" in stdout
+    assert sorted(p.name for p in out.iterdir()) == sorted(
+        ["channels.csv", "zones.csv", "summary.json"] + PLOTS + KERS_PLOTS)
+    for name in PLOTS + KERS_PLOTS:
+        assert (out / name).read_bytes()[:8] == PNG_MAGIC, name
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["soc_start"] == pytest.approx(0.5)
+    assert summary["plan"].startswith("everywhere")
+    # a rerun without KERS removes the KERS plot
+    assert run(["lap", "--out", str(out), "--step", "5"])[0] == 0
+    assert not (out / "state_of_charge.png").exists()
+    assert (out / "braking_split.png").is_file()
+
+
+def _broken_kers(tmp_path: Path) -> Path:
+    text = resources.files("hybridlap.kers.presets.layouts").joinpath("E2.toml").read_text(
+        encoding="utf-8")
+    path = tmp_path / "broken.toml"
+    text, n = re.subn(r"max_power_kw\s*=\s*[0-9.]+", "max_power_kw = -65.0", text)
+    assert n == 1
+    path.write_text(text)
+    return path
+
+
+KERS_BAD_INPUTS = {
+    "rules without kers": (lambda p: ["--rules", "fia-2014"], "--rules"),
+    "plan without kers": (lambda p: ["--plan", "longest:2"], "--plan"),
+    "soc without kers": (lambda p: ["--initial-soc", "0.5"], "--initial-soc"),
+    "bad plan": (lambda p: ["--kers", "E2", "--plan", "fastest:3"], "fastest:3"),
+    "bad plan number": (lambda p: ["--kers", "E2", "--plan", "longest:x"], "longest:x"),
+    "missing plan csv": (lambda p: ["--kers", "E2", "--plan", str(p / "no.csv")], "no such file"),
+    "soc above 1": (lambda p: ["--kers", "E2", "--initial-soc", "1.5"], "initial_soc"),
+    "unknown kers": (lambda p: ["--kers", "E9"], "E9"),
+    "unknown rules": (lambda p: ["--kers", "E2", "--rules", "fia-1999"], "fia-1999"),
+    "broken kers toml": (lambda p: ["--kers", str(_broken_kers(p))], "max_power_kw"),
+    "missing kers toml": (lambda p: ["--kers", str(p / "none.toml")], "none.toml"),
+}
+
+
+@pytest.mark.parametrize("case", list(KERS_BAD_INPUTS))
+def test_kers_bad_input_is_one_line_and_writes_nothing(tmp_path, case):
+    make, needle = KERS_BAD_INPUTS[case]
+    extra = make(tmp_path)
+    before = snapshot(tmp_path)
+    out = tmp_path / "results" / "lap"
+    status, stdout, stderr = run(["lap", "--out", str(out), "--step", "5", *extra])
+    assert status == 2
+    assert stdout == ""
+    lines = stderr.splitlines()
+    assert len(lines) == 1, stderr
+    assert lines[0].startswith("hybridlap: error: ")
+    assert needle in lines[0]
+    assert not (tmp_path / "results").exists()
+    assert snapshot(tmp_path) == before
+
+
+def test_kers_lists_builtins():
+    status, stdout, _ = run(["kers"])
+    assert status == 0
+    from hybridlap.kers import list_kers, load_kers
+
+    for name in list_kers():
+        assert name in stdout
+        assert f"{load_kers(name).usable_energy / 1e3:.0f}" in stdout
+    assert "supercapacitor" in stdout and "flywheel" in stdout
+    assert "added mass" in stdout
+
+
+def test_rules_lists_builtins():
+    status, stdout, _ = run(["rules"])
+    assert status == 0
+    from hybridlap.kers import list_rules
+
+    for name in list_rules():
+        assert name in stdout
+    assert "60 kW (wheels)" in stdout and "400 kJ (wheels)" in stdout
+    assert "120 kW (motor)" in stdout
+
+
+def test_kers_plots_are_figures(tmp_path):
+    from matplotlib.figure import Figure
+
+    car = hybridlap.load_car("f1-2009")
+    lap = hybridlap.simulate_lap(car, hybridlap.load_track("hybridlap-park", step=5.0), kers="E2")
+    for func in (plotting.plot_speed, plotting.plot_state_of_charge, plotting.plot_braking_split):
+        fig = func(lap)
+        assert isinstance(fig, Figure)
+        assert fig.axes[0].get_title()
+        assert plotting.save(fig, tmp_path / f"{func.__name__}.png").read_bytes()[:8] == PNG_MAGIC
+    no_kers = hybridlap.simulate_lap(car, hybridlap.load_track("oval", step=5.0))
+    with pytest.raises(ValueError):
+        plotting.plot_state_of_charge(no_kers)
+    assert isinstance(plotting.plot_braking_split(no_kers), Figure)
 
 
 # --------------------------------------------------------------------------- console script

@@ -6,8 +6,15 @@ Usage::
 
     hybridlap lap [--car C] [--track T] [--step S] [--standing-start] [--out DIR]
                   [--json] [--no-plots] [--smoothing M] [--bridges N]
+                  [--kers LAYOUT] [--rules R] [--plan P] [--initial-soc X]
+    hybridlap power-flows [--car C] [--kers LAYOUT] [--rules R] [--out DIR] [--json]
+                  [--no-plots]
+    hybridlap recoverable [--car C] [--kers LAYOUT] [--rules R] [--database PATH]
+                  [--tracks T1,T2,...] [--step S] [--out DIR] [--json] [--no-plots]
     hybridlap tracks
     hybridlap cars
+    hybridlap kers
+    hybridlap rules
 
 Subcommands live in a registry: each is a small function decorated with
 :func:`subcommand`, which also names the function that adds its options.
@@ -78,9 +85,28 @@ DEFAULT_TRACK = "hybridlap-park"
 DEFAULT_STEP = 1.0
 DEFAULT_LAP_OUT = Path("hybridlap-out") / "lap"
 
-LAP_PLOTS = ("speed", "track_map", "gear_rpm", "fuel_map")
-LAP_FILES = ("channels.csv", "zones.csv", "summary.json") + tuple(f"{p}.png" for p in LAP_PLOTS)
+LAP_PLOTS = ("speed", "track_map", "gear_rpm", "fuel_map", "braking_split")
+KERS_PLOTS = ("state_of_charge",)
+"""Plots written only when a KERS is fitted."""
+LAP_FILES = (("channels.csv", "zones.csv", "summary.json")
+             + tuple(f"{p}.png" for p in LAP_PLOTS + KERS_PLOTS))
 """Every file that ``hybridlap lap`` owns in its output folder."""
+
+DEFAULT_KERS = "E2"
+DEFAULT_RULES = "fia-2009"
+DEFAULT_PLAN = "longest:3"
+DEFAULT_POWER_FLOWS_OUT = Path("hybridlap-out") / "power-flows"
+DEFAULT_RECOVERABLE_OUT = Path("hybridlap-out") / "recoverable"
+FIG5_MU = (1.35, 1.7)
+"""Friction coefficients of the braking manoeuvres of Fig. 5 of SAE 2008-01-2964."""
+FIG5_SPEEDS_KMH = (300.0, 100.0)
+"""Entry and exit speeds of the Fig. 5 manoeuvres [km/h]."""
+DATABASE_ENV = "HYBRIDLAP_DATABASE"
+"""Environment variable with the racetrack-database folder."""
+POWER_FLOWS_FILES = ("power_flows.csv", "fig4_power_flows.png", "fig5_braking.png",
+                     "summary.json") + tuple(f"braking_manoeuvre_mu{mu:.2f}.csv" for mu in FIG5_MU)
+RECOVERABLE_FILES = ("recoverable_energy.csv", "recoverable_zones.csv", "recoverable_energy.png",
+                     "summary.json")
 
 
 # =========================================================================== registry
@@ -186,10 +212,15 @@ def _teardown_logging(handler: logging.Handler | None) -> None:
     log.setLevel(getattr(handler, "_hybridlap_previous_level", logging.NOTSET))
 
 
-def _console(stderr: bool = False):
+def _console(stderr: bool = False, min_width: int | None = None):
+    """A rich console on stdout (or stderr); at least ``min_width`` columns wide, so that
+    wide tables stay whole when the output is a pipe (rich assumes 80 columns there)."""
     from rich.console import Console
 
-    return Console(stderr=stderr, highlight=False)
+    console = Console(stderr=stderr, highlight=False)
+    if min_width is not None and console.width < min_width:
+        console.width = min_width
+    return console
 
 
 def emit_json(obj: dict) -> None:
@@ -431,37 +462,123 @@ def _lap_table(lap, summary: dict, plots: bool):
     rows += [
         ("traction zones", f"{summary['traction_zones']}", ""),
         ("braking zones", f"{summary['braking_zones']}", ""),
-        ("runtime", f"{lap.runtime * 1e3:.1f}", "ms"),
     ]
+    if lap.has_kers:
+        rows += _kers_rows(lap, summary)
+    rows.append(("runtime", f"{lap.runtime * 1e3:.1f}", "ms"))
     for row in rows:
         table.add_row(*row)
     table.caption = ("wrote channels.csv, zones.csv, summary.json"
-                     + (", " + ", ".join(f"{p}.png" for p in LAP_PLOTS) if plots else "")
+                     + (", " + ", ".join(f"{p}.png" for p in lap_plots(lap)) if plots else "")
                      + f" to {summary['output_dir']}")
     return table
+
+
+def _kers_rows(lap, summary: dict) -> list[tuple[str, str, str]]:
+    """The KERS rows of the lap table."""
+    st = lap.setup
+    rules = st.rules
+    return [
+        ("KERS", summary["kers"], st.layout.description),
+        ("rules", summary["rules"], rules.description),
+        ("plan", summary["plan"], ""),
+        ("KERS released", f"{summary['kers_released_kj']:.1f}",
+         "kJ out of the store" if rules.release_point == "store" else "kJ at the wheels"),
+        ("KERS recovered", f"{summary['kers_recovered_kj']:.1f}",
+         "kJ into the store" if rules.recovery_point == "store" else "kJ at the wheels"),
+        ("lap time, KERS off", format_lap_time(summary["lap_time_no_kers_s"]),
+         "m:ss.sss (same car and mass)"),
+        ("KERS gain", f"{summary['kers_gain_s']:+.3f}", "s vs KERS off"),
+        ("lap time, no KERS hardware", format_lap_time(summary["lap_time_without_kers_hardware_s"]),
+         "m:ss.sss"),
+        ("net gain", f"{summary['net_gain_s']:+.3f}", "s vs no KERS hardware"),
+        ("fuel used, KERS off", f"{summary['fuel_used_no_kers_kg']:.3f}", "kg"),
+        ("state of charge", f"{summary['soc_start'] * 100:.1f} \u2192 {summary['soc_end'] * 100:.1f}",
+         "% start \u2192 end" + (" (charge sustaining)" if summary["charge_sustaining"] else "")),
+    ]
+
+
+def lap_plots(lap) -> tuple[str, ...]:
+    """Names of the plots written for ``lap`` (the KERS plots only with a KERS fitted)."""
+    return LAP_PLOTS + (KERS_PLOTS if lap.has_kers else ())
 
 
 def write_lap_outputs(lap, folder: Path, summary: dict, plots: bool) -> None:
     """Write the CSV tables, ``summary.json`` and (optionally) the plots into ``folder``."""
     channels_frame(lap).to_csv(folder / "channels.csv", index=False)
     zones_frame(lap).to_csv(folder / "zones.csv", index=False)
-    (folder / "summary.json").write_text(json.dumps(summary, indent=2, allow_nan=False) + "\n",
-                                         encoding="utf-8")
+    write_json(folder / "summary.json", summary)
     if plots:
         from . import plotting
 
-        for name in LAP_PLOTS:
+        for name in lap_plots(lap):
             fig = getattr(plotting, f"plot_{name}")(lap)
             plotting.save(fig, folder / f"{name}.png")
             log.debug("plotted %s.png", name)
 
 
+def write_json(path: Path, obj: dict) -> None:
+    """Write ``obj`` as an indented JSON file (NaN is a bug, not valid JSON)."""
+    path.write_text(json.dumps(obj, indent=2, allow_nan=False) + "\n", encoding="utf-8")
+
+
 # =========================================================================== subcommands
+
+def add_kers_arguments(parser: argparse.ArgumentParser, default: str | None = None,
+                       plan: bool = False) -> None:
+    """``--kers`` and ``--rules`` (and, with ``plan``, ``--plan`` and ``--initial-soc``).
+
+    With ``default`` None the car runs without KERS unless ``--kers`` is
+    given, and ``--rules`` (and the plan options) are errors without it.
+    """
+    group = parser.add_argument_group("KERS")
+    group.add_argument("--kers", default=default, metavar="LAYOUT",
+                       help="KERS layout: built-in E1, E2, E3, M1 or a layout TOML file "
+                            + (f"(default {default}; " if default else "(default none; ")
+                            + "see 'hybridlap kers')")
+    group.add_argument("--rules", default=None, metavar="R",
+                       help=f"rule set: built-in fia-2009, fia-2014 or a rules TOML file "
+                            f"(default {DEFAULT_RULES}; see 'hybridlap rules')"
+                            + ("" if default else "; needs --kers"))
+    if plan:
+        group.add_argument("--plan", default=None, metavar="P",
+                           help=f"deployment plan (default {DEFAULT_PLAN}): longest:N (the N "
+                                "longest traction zones, equal shares), zones:A,B,..., "
+                                "shares:A=x,B=y, everywhere, none, or a CSV distance_m,power_kw; "
+                                "needs --kers")
+        group.add_argument("--initial-soc", type=float, default=None, metavar="X",
+                           help="store state of charge at the start of the lap, 0..1 (default "
+                                "the layout's); needs --kers")
+
+
+def load_kers_options(args: argparse.Namespace):
+    """Validate the KERS options and load ``(layout, rules)``; ``(None, None)`` without KERS."""
+    from .kers import load_kers, load_rules
+
+    if args.kers is None:
+        for option in ("rules", "plan", "initial_soc"):
+            value = getattr(args, option, None)
+            if value is not None:
+                name = option.replace("_", "-")
+                raise input_error(ConfigError, f"option --{name}", option, value,
+                                  "needs a KERS layout (--kers)")
+        return None, None
+    soc = getattr(args, "initial_soc", None)
+    if soc is not None and not (math.isfinite(soc) and 0.0 <= soc <= 1.0):
+        raise input_error(ConfigError, "option --initial-soc", "initial_soc", soc,
+                          "must be a number between 0 and 1")
+    layout = load_kers(args.kers)
+    rules = load_rules(args.rules if args.rules is not None else DEFAULT_RULES)
+    log.info("KERS %s (%s) under %s (%s)", layout.name, layout.source or args.kers, rules.name,
+             rules.source)
+    return layout, rules
+
 
 def _lap_arguments(parser: argparse.ArgumentParser) -> None:
     add_car_track_arguments(parser)
     parser.add_argument("--standing-start", action="store_true",
                         help="start the lap from rest instead of a flying lap")
+    add_kers_arguments(parser, plan=True)
     add_output_arguments(parser, DEFAULT_LAP_OUT)
 
 
@@ -473,13 +590,26 @@ def cmd_lap(args: argparse.Namespace) -> int:
     Writes into --out: channels.csv (one row per segment, SI columns with the
     unit in the name plus speed_kmh and engine_speed_rpm), zones.csv (traction
     and braking zones), summary.json, and the plots speed.png, track_map.png,
-    gear_rpm.png and fuel_map.png (unless --no-plots). Fuel volume uses a
-    density of 0.75 kg/L (FIA fuel: 720-775 kg/m3).
+    gear_rpm.png, fuel_map.png and braking_split.png (unless --no-plots).
+    Fuel volume uses a density of 0.75 kg/L (FIA fuel: 720-775 kg/m3).
+
+    With --kers the car carries the KERS (its mass and inertia) and deploys it
+    by --plan under --rules; the summary adds the energy released and
+    recovered, the lap with the KERS switched off and the gain; channels.csv
+    adds kers_force_n, kers_power_w, store_energy_j and state_of_charge;
+    speed.png shows the lap with the KERS off and marks the deployment, and
+    state_of_charge.png shows the store and the KERS power along the lap.
     """
     target = Path(args.out)
     _check_output_target(target)
+    layout, rules = load_kers_options(args)
     car, track = load_car_and_track(args)
-    lap = simulate_lap(car, track, standing_start=args.standing_start)
+    if layout is None:
+        lap = simulate_lap(car, track, standing_start=args.standing_start)
+    else:
+        lap = simulate_lap(car, track, standing_start=args.standing_start, kers=layout,
+                           rules=rules, plan=args.plan if args.plan is not None else DEFAULT_PLAN,
+                           initial_soc=args.initial_soc)
     log.info("lap %s in %.1f ms", format_lap_time(lap.lap_time), lap.runtime * 1e3)
     summary = lap_summary(lap, target)
     plots = not args.no_plots
@@ -566,6 +696,378 @@ def cmd_cars(args: argparse.Namespace) -> int:
     console.print("mass: car with driver and its fuel load. Any car TOML file also works: "
                   "--car path/to/car.toml")
     return EXIT_OK
+
+
+def _limit(value: float, unit: str, point: str | None = None) -> str:
+    """A rule limit for a table: ``400 kJ (wheels)``, ``-`` when absent (infinite)."""
+    if not math.isfinite(value):
+        return "-"
+    return f"{value:,.0f} {unit}" + (f" ({point})" if point else "")
+
+
+def kers_key_limits(layout) -> str:
+    """The machine limits of a KERS layout, in a few words."""
+    from .kers import ElectricLayout
+
+    if isinstance(layout, ElectricLayout):
+        m = layout.motor
+        count = f"{m.count} x " if m.count > 1 else ""
+        return (f"{count}{m.max_power_kw:g} kW, {m.max_torque_nm:g} N\u00b7m, "
+                f"{m.max_speed_rpm:,.0f} rpm; {layout.position.replace('_', ' ')}")
+    c, f = layout.cvt, layout.flywheel
+    return (f"CVT {c.max_power_kw:g} kW, ratio {c.ratio_min:g}-{c.ratio_max:g}; flywheel "
+            f"{f.min_speed_rpm:,.0f}-{f.max_speed_rpm:,.0f} rpm")
+
+
+@subcommand("kers", "list the built-in KERS layouts")
+def cmd_kers(args: argparse.Namespace) -> int:
+    """List the built-in KERS layouts (SAE 2008-01-2964: E1, E2, E3 electrical, M1 flywheel).
+
+    A layout TOML file (see the E2 preset for a commented example) can also be
+    given to --kers by its path.
+    """
+    from rich.markup import escape
+    from rich.table import Table
+
+    from .kers import list_kers, load_kers
+
+    table = Table(title="built-in KERS layouts", header_style="bold")
+    table.add_column("name", no_wrap=True)
+    table.add_column("type", no_wrap=True)
+    table.add_column("description")
+    table.add_column("key limits")
+    table.add_column(escape("usable energy [kJ]"), justify="right")
+    table.add_column(escape("added mass [kg]"), justify="right")
+    for name in list_kers():
+        layout = load_kers(name)
+        kind = ("electric, supercapacitor" if layout.type == "electric"
+                else "mechanical, flywheel + CVT")
+        table.add_row(name, kind, layout.description,
+                      kers_key_limits(layout), f"{layout.usable_energy / 1e3:.0f}",
+                      f"{layout.added_mass_kg:g}")
+    console = _console(min_width=150)
+    console.print(table)
+    console.print("added mass replaces the car's ballast first. Any layout TOML file also "
+                  "works: --kers path/to/layout.toml")
+    return EXIT_OK
+
+
+@subcommand("rules", "list the built-in KERS rule sets")
+def cmd_rules(args: argparse.Namespace) -> int:
+    """List the built-in KERS/ERS rule sets.
+
+    A rules TOML file (see the fia-2009 preset) can also be given to --rules
+    by its path.
+    """
+    from rich.markup import escape
+    from rich.table import Table
+
+    from .kers import list_rules, load_rules
+
+    table = Table(title="built-in KERS rule sets", header_style="bold")
+    table.add_column("name", no_wrap=True)
+    table.add_column("description")
+    table.add_column("power limit", no_wrap=True)
+    table.add_column(escape("release / lap"), no_wrap=True)
+    table.add_column(escape("recovery / lap"), no_wrap=True)
+    table.add_column(escape("store window [kJ]"), justify="right", no_wrap=True)
+    for name in list_rules():
+        r = load_rules(name)
+        table.add_row(name, r.description, _limit(r.power_limit_kw, "kW", r.power_point),
+                      _limit(r.release_limit_kj, "kJ", r.release_point),
+                      _limit(r.recovery_limit_kj, "kJ", r.recovery_point),
+                      _limit(r.store_window_kj, "").strip() or "-")
+    console = _console(min_width=150)
+    console.print(table)
+    console.print("'-': no limit. Any rules TOML file also works: --rules path/to/rules.toml")
+    return EXIT_OK
+
+
+# --------------------------------------------------------------------------- power-flows
+
+def _power_flows_arguments(parser: argparse.ArgumentParser) -> None:
+    group = parser.add_argument_group("car")
+    group.add_argument("--car", default=DEFAULT_CAR, metavar="C",
+                       help=f"built-in car name or car TOML file (default {DEFAULT_CAR})")
+    add_kers_arguments(parser, default=DEFAULT_KERS)
+    add_output_arguments(parser, DEFAULT_POWER_FLOWS_OUT)
+
+
+def _manoeuvre_table(manoeuvres, caption: str):
+    from rich.markup import escape
+    from rich.table import Table
+
+    m0 = manoeuvres[0]
+    table = Table(title=f"straight-line maximum braking {m0.v_start * MS_TO_KMH:.0f} \u2192 "
+                        f"{m0.v_end * MS_TO_KMH:.0f} km/h (Fig. 5): {m0.car}, KERS {m0.kers}, "
+                        f"{m0.rules}", header_style="bold")
+    for name in ("mu", "duration\n[s]", "distance\n[m]", "mean force\n[kN]",
+                 "mean decel.\n[g]", "recovered at\nwheels [kJ]", "into store\n[kJ]"):
+        table.add_column(escape(name), justify="right", no_wrap=True)
+    for m in manoeuvres:
+        sm = m.summary()
+        table.add_row(f"{m.mu:.2f}", f"{sm['duration_s']:.3f}", f"{sm['distance_m']:.1f}",
+                      f"{sm['mean_brake_force_kn']:.2f}", f"{sm['mean_deceleration_g']:.2f}",
+                      f"{sm['recovered_wheels_kj']:.1f}", f"{sm['recovered_store_kj']:.1f}")
+    table.caption = caption
+    return table
+
+
+@subcommand("power-flows", "power flows in braking against speed (Fig. 4) and the maximum "
+            "braking manoeuvres of Fig. 5", _power_flows_arguments)
+def cmd_power_flows(args: argparse.Namespace) -> int:
+    """The basic calculations of SAE 2008-01-2964 (Eqs. 1-5, Figs. 4 and 5).
+
+    Writes into --out: power_flows.csv (drag, rolling resistance, tyre braking
+    limit, engine braking, KERS limit and friction-brake power in a
+    straight-line maximum braking, against speed, at the car's friction
+    coefficient), fig4_power_flows.png, braking_manoeuvre_mu1.35.csv and
+    braking_manoeuvre_mu1.70.csv (300 to 100 km/h at the friction limit with
+    mu = 1.35 and 1.7, one row per 0.05 m integration step, starting with an
+    empty store), fig5_braking.png and summary.json; prints the two
+    manoeuvres (duration, distance, mean braking force, energy recovered at
+    the wheels and into the store).
+    """
+    from .analysis.power_flows import braking_manoeuvre, power_flows
+
+    target = Path(args.out)
+    _check_output_target(target)
+    layout, rules = load_kers_options(args)
+    car = load_car(args.car)
+    flows = power_flows(car, layout, rules)
+    v0, v1 = (v / MS_TO_KMH for v in FIG5_SPEEDS_KMH)
+    manoeuvres = [braking_manoeuvre(car, layout, rules, v0, v1, mu=mu) for mu in FIG5_MU]
+    summary = {
+        "car": car.name,
+        "kers": layout.name,
+        "rules": rules.name,
+        "mu_car": car.tyre.mu_braking,
+        "kers_power_limit_kw": round(float(flows["kers_power_limit_w"].max()) / 1e3, 3),
+        "manoeuvres": [m.summary() for m in manoeuvres],
+        "output_dir": str(target.absolute()),
+    }
+    plots = not args.no_plots
+    with staged_output(target, owned=POWER_FLOWS_FILES) as folder:
+        flows.to_csv(folder / "power_flows.csv", index=False)
+        for m in manoeuvres:
+            m.history.to_csv(folder / f"braking_manoeuvre_mu{m.mu:.2f}.csv", index=False)
+        write_json(folder / "summary.json", summary)
+        if plots:
+            from . import plotting
+
+            what = f"{car.name} + KERS {layout.name}, {rules.name}"
+            compare = {f"\u03bc = {mu:.2f}": power_flows(car, layout, rules, mu=mu)
+                       for mu in FIG5_MU if abs(mu - car.tyre.mu_braking) > 1e-9}
+            plotting.save(plotting.plot_power_flows(
+                flows, f"{what}, \u03bc = {car.tyre.mu_braking:.2f} (load-sensitive)", compare),
+                folder / "fig4_power_flows.png")
+            plotting.save(plotting.plot_braking_manoeuvres(manoeuvres, what),
+                          folder / "fig5_braking.png")
+    if args.json:
+        emit_json(summary)
+    else:
+        files = ["power_flows.csv"] + [f"braking_manoeuvre_mu{m.mu:.2f}.csv" for m in manoeuvres]
+        files += ["summary.json"] + (["fig4_power_flows.png", "fig5_braking.png"] if plots else [])
+        _console(min_width=110).print(_manoeuvre_table(
+            manoeuvres, f"wrote {', '.join(files)} to {summary['output_dir']}"))
+    return EXIT_OK
+
+
+# --------------------------------------------------------------------------- recoverable
+
+def default_database() -> Path | None:
+    """The racetrack-database folder: ``$HYBRIDLAP_DATABASE``, else
+    ``<repo>/../shared/data/racetrack-database`` when it exists, else None."""
+    env = os.environ.get(DATABASE_ENV)
+    if env:
+        return Path(env)
+    candidate = Path(__file__).resolve().parents[2].parent / "shared" / "data" / "racetrack-database"
+    return candidate if candidate.is_dir() else None
+
+
+def racing_lines(database: Path | None, tracks: str | None) -> list[Path]:
+    """The racing-line CSV files of ``database`` (its ``racelines/`` folder, or the folder
+    itself), optionally only the comma-separated names in ``tracks``."""
+    if database is None:
+        raise input_error(ConfigError, "option --database", "database", "(none)",
+                          f"no racetrack-database folder found; pass --database PATH or set "
+                          f"{DATABASE_ENV}")
+    if not database.is_dir():
+        raise input_error(ConfigError, "option --database", "database", str(database),
+                          "no such folder")
+    folder = database / "racelines" if (database / "racelines").is_dir() else database
+    files = sorted(folder.glob("*.csv"))
+    if not files:
+        raise input_error(ConfigError, "option --database", "database", str(database),
+                          "has no racing-line CSV files (racelines/*.csv)")
+    if tracks is None:
+        return files
+    by_name = {f.stem.lower(): f for f in files}
+    chosen = []
+    for name in (t.strip() for t in tracks.split(",")):
+        if not name:
+            continue
+        if name.lower() not in by_name:
+            raise input_error(ConfigError, "option --tracks", "tracks", name,
+                              "no such racing line; valid names: "
+                              + ", ".join(f.stem for f in files))
+        if by_name[name.lower()] not in chosen:
+            chosen.append(by_name[name.lower()])
+    if not chosen:
+        raise input_error(ConfigError, "option --tracks", "tracks", tracks, "names no circuit")
+    return chosen
+
+
+def load_racing_line(path: Path, step: float):
+    """Load a racing line; retry with one bridge when it crosses itself (an overpass,
+    as at Suzuka). Returns ``(track, bridges)``."""
+    from .exceptions import TrackError
+
+    try:
+        return load_track(path, step=step), 0
+    except TrackError as exc:
+        if "crosses itself" not in str(exc):
+            raise
+    log.info("%s crosses itself: loaded with one bridge (an overpass)", path.stem)
+    return load_track(path, step=step, bridges=1), 1
+
+
+def _recoverable_arguments(parser: argparse.ArgumentParser) -> None:
+    group = parser.add_argument_group("car and circuits")
+    group.add_argument("--car", default=DEFAULT_CAR, metavar="C",
+                       help=f"built-in car name or car TOML file (default {DEFAULT_CAR})")
+    group.add_argument("--database", type=Path, default=None, metavar="PATH",
+                       help=f"racetrack-database folder (its racelines/*.csv are run); default "
+                            f"${DATABASE_ENV}, else ../shared/data/racetrack-database next to "
+                            "the repository when it exists")
+    group.add_argument("--tracks", default=None, metavar="T1,T2,...",
+                       help="only these racing lines, by file name without .csv "
+                            "(default all)")
+    group.add_argument("--step", type=float, default=DEFAULT_STEP, metavar="S",
+                       help=f"segment length [m] (default {DEFAULT_STEP:g})")
+    add_kers_arguments(parser, default=DEFAULT_KERS)
+    add_output_arguments(parser, DEFAULT_RECOVERABLE_OUT)
+
+
+def _progress():
+    from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn,
+                               TimeElapsedColumn)
+
+    console = _console(stderr=True)
+    # only on a terminal: a pipe or a log file gets no progress output at all
+    return Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
+                    TimeElapsedColumn(), console=console, transient=True,
+                    disable=not console.is_terminal)
+
+
+@subcommand("recoverable", "braking energy per lap that a KERS could recover, by circuit",
+            _recoverable_arguments)
+def cmd_recoverable(args: argparse.Namespace) -> int:
+    """Recoverable braking energy per lap on every racing line of the racetrack database.
+
+    Each circuit is run as a flying lap of the car with the KERS hardware
+    fitted and switched off; over its braking segments the energy that the
+    KERS could recover at the wheels is the sum of min(P_limit, P_brake -
+    P_engine_braking) dt, with P_limit the rules' power limit at the wheels;
+    "into store" applies the layout's harvesting efficiency. Writes
+    recoverable_energy.csv (one row per circuit), recoverable_zones.csv (one
+    row per braking zone), recoverable_energy.png and summary.json; prints the
+    circuits sorted by recoverable energy. Suzuka (which passes over itself)
+    is detected and loaded with one bridge.
+    """
+    import pandas as pd
+
+    from .analysis.power_flows import harvest_efficiency, harvest_power_limit
+    from .analysis.recoverable import recoverable_energy
+    from .kers import car_with_kers
+
+    target = Path(args.out)
+    _check_output_target(target)
+    step = positive_option(args.step, "step")
+    layout, rules = load_kers_options(args)
+    database = args.database if args.database is not None else default_database()
+    files = racing_lines(database, args.tracks)
+    car = load_car(args.car)
+    car_k = car_with_kers(car, layout)
+    limit = harvest_power_limit(layout, rules, car_k)
+    efficiency = harvest_efficiency(layout, car_k)
+    release = float(rules.release_limit_kj)
+    rows, zone_tables = [], []
+    with _progress() as progress:
+        task = progress.add_task("recoverable energy", total=len(files))
+        for path in files:
+            progress.update(task, description=f"{path.stem:<14}")
+            track, bridges = load_racing_line(path, step)
+            lap = simulate_lap(car_k, track)
+            rec = recoverable_energy(lap, limit, efficiency)
+            sm = rec.summary()
+            rows.append({"circuit": path.stem, "file": str(path.absolute()), "bridges": bridges,
+                         **{k: v for k, v in sm.items()
+                            if k not in ("track", "power_limit_kw", "harvest_efficiency")},
+                         "above_release_limit": bool(rec.recoverable_wheels / 1e3 > release)})
+            zt = rec.zones.copy()
+            zt.insert(0, "circuit", path.stem)
+            zone_tables.append(zt)
+            log.info("%s: %.1f kJ braking, %.1f kJ recoverable", path.stem, sm["braking_energy_kj"],
+                     sm["recoverable_wheels_kj"])
+            progress.advance(task)
+    table = pd.DataFrame(rows).sort_values("recoverable_wheels_kj", ascending=False,
+                                           kind="stable").reset_index(drop=True)
+    summary = {
+        "car": car_k.name,
+        "kers": layout.name,
+        "rules": rules.name,
+        "power_limit_kw": round(limit / 1e3, 3),
+        "harvest_efficiency": round(efficiency, 6),
+        "release_limit_kj": release,
+        "step_m": step,
+        "circuits": table.drop(columns=["file"]).to_dict(orient="records"),
+        "above_release_limit": int(table["above_release_limit"].sum()),
+        "output_dir": str(target.absolute()),
+    }
+    plots = not args.no_plots
+    with staged_output(target, owned=RECOVERABLE_FILES) as folder:
+        table.to_csv(folder / "recoverable_energy.csv", index=False)
+        pd.concat(zone_tables, ignore_index=True).to_csv(folder / "recoverable_zones.csv",
+                                                         index=False)
+        write_json(folder / "summary.json", summary)
+        if plots:
+            from . import plotting
+
+            plotting.save(plotting.plot_recoverable(
+                table, release, limit / 1e3,
+                f"{car_k.name} (KERS off), {rules.name}, step {step:g} m"),
+                folder / "recoverable_energy.png")
+    if args.json:
+        emit_json(summary)
+    else:
+        _console(min_width=110).print(_recoverable_table(table, summary, plots))
+    return EXIT_OK
+
+
+def _recoverable_table(table, summary: dict, plots: bool):
+    from rich.markup import escape
+    from rich.table import Table
+
+    limit, release = summary["power_limit_kw"], summary["release_limit_kj"]
+    out = Table(title=f"recoverable braking energy per lap: {summary['car']}, KERS "
+                      f"{summary['kers']} off, {summary['rules']}", header_style="bold")
+    out.add_column("circuit", no_wrap=True)
+    for name in ("length\n[km]", "lap time", "braking\n[kJ]",
+                 f"recoverable\nat {limit:g} kW [kJ]", "into store\n[kJ]", f"> {release:g}\nkJ"):
+        out.add_column(escape(name), justify="right", no_wrap=True)
+    for r in table.itertuples(index=False):
+        name = r.circuit + (" (bridge)" if r.bridges else "")
+        out.add_row(name, f"{r.length_km:.3f}", format_lap_time(r.lap_time_s),
+                    f"{r.braking_energy_kj:,.0f}", f"{r.recoverable_wheels_kj:.0f}",
+                    f"{r.recoverable_store_kj:.0f}", "yes" if r.above_release_limit else "no")
+    files = "recoverable_energy.csv, recoverable_zones.csv, summary.json" + (
+        ", recoverable_energy.png" if plots else "")
+    out.caption = (f"{summary['above_release_limit']} of {len(table)} circuits above "
+                   f"{release:g} kJ; into store at harvest efficiency "
+                   f"{summary['harvest_efficiency']:.3f}; wrote {files} to "
+                   f"{summary['output_dir']}")
+    return out
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -1,0 +1,524 @@
+"""Tests of the fuel consumption optimiser (FCO, SAE 2008-01-2964, "Fuel consumption optimization").
+
+The dynamic programme is checked against exhaustive enumeration of every
+policy on small hand-built problems (the same ``step_state`` and
+``segment_fuel`` dynamics, so any difference is the DP's pruning), against a
+Lagrangian upper bound on the attainable saving on real circuits, and through
+the invariants every FCO result must satisfy (fuel, rules, store, lap time),
+recomputed here from the car, layout and rule files and from the lap's own
+channels. Nothing is compared with an earlier output of the optimiser.
+"""
+
+from __future__ import annotations
+
+import functools
+import itertools
+import math
+import re
+
+import numpy as np
+import pytest
+
+import hybridlap as hl
+from helpers import DATABASE, RPM
+from hybridlap.kers import load_kers
+from hybridlap.optimisers.fco import FCOProblem
+from hybridlap.optimisers.fco_kernel import (KIND_BRAKING, KIND_OTHER, KIND_TRACTION,
+                                             fco_dynamic_programme, segment_fuel, step_state)
+from hybridlap.solver import layout as L
+
+CATALUNYA = DATABASE / "racelines" / "Catalunya.csv"
+needs_catalunya = pytest.mark.skipif(not CATALUNYA.is_file(),
+                                     reason="racetrack-database folder absent")
+
+
+# =========================================================================== shared problems
+
+@functools.cache
+def track(name: str) -> hl.Track:
+    """A built-in track or a database racing line (1 m step, the loader's default)."""
+    if name == "Catalunya":
+        if not CATALUNYA.is_file():
+            pytest.skip("racetrack-database folder absent")
+        return hl.load_track(CATALUNYA)
+    return hl.load_track(name)
+
+
+@functools.cache
+def base_car() -> hl.Car:
+    return hl.load_car("f1-2009")
+
+
+@functools.cache
+def solved(track_name: str, kers: str = "E2", rules: str = "fia-2009", energy_step: float = 4e3,
+           bucket: str = "auto", charge_sustaining: bool = False,
+           initial_soc: float | None = None):
+    """(problem, result) of one FCO run, solved once per session."""
+    problem = FCOProblem(base_car(), track(track_name), kers=kers, rules=rules,
+                         energy_step=energy_step, bucket=bucket,
+                         charge_sustaining=charge_sustaining, initial_soc=initial_soc)
+    return problem, problem.solve()
+
+
+def saving(result) -> float:
+    """Fuel saved by the FCO [kg]."""
+    return result.fuel_no_kers - result.fuel_fco
+
+
+# =========================================================================== 1. DP = enumeration
+
+# Ten segments: three traction zones of two traction segments each, two braking
+# zones and two coasting segments; 3^6 = 729 policies with three power levels.
+KINDS = np.array([KIND_TRACTION, KIND_TRACTION, KIND_BRAKING, KIND_TRACTION, KIND_TRACTION,
+                  KIND_OTHER, KIND_BRAKING, KIND_TRACTION, KIND_TRACTION, KIND_OTHER],
+                 dtype=np.int64)
+TRACTION = np.flatnonzero(KINDS == KIND_TRACTION)
+SPEED = np.array([45.0, 52.0, 70.0, 38.0, 47.0, 60.0, 55.0, 30.0, 41.0, 50.0])     # [m/s]
+OMEGA = np.array([1500.0, 1700.0, 1800.0, 1350.0, 1600.0, 1650.0, 1700.0, 1250.0, 1500.0,
+                  1550.0])                                                          # [rad/s]
+ENGINE_FORCE = np.array([6500.0, 3800.0, 0.0, 7200.0, 2600.0, 0.0, 0.0, 5400.0, 4800.0, 0.0])
+POWER_LEVELS = 3
+
+
+def kernel_car():
+    """(params, fuel table, kp, torque per force) of f1-2009 with E2 under fia-2009."""
+    problem = FCOProblem(base_car(), track("oval"))
+    a = problem.arrays
+    r = problem.car_k.geometry.wheel_radius_m
+    ratios = a.total_ratios[[3, 4, 6, 2, 5, 6, 5, 1, 3, 4]]
+    tpf = r / (ratios * problem.car_k.gearbox.efficiency)
+    return a.params, a.fuel_flow, list(problem.kers_arrays.kp), tpf
+
+
+def with_kp(kp: list, **changes) -> tuple:
+    out = list(kp)
+    for key, value in changes.items():
+        out[getattr(L, key)] = float(value)
+    return tuple(out)
+
+
+def exact_case(bucket_store: bool):
+    """A problem whose decisions move the state by whole multiples of ΔE = 5 kJ.
+
+    No I²R loss, η = 0.5 both ways and integer forces and energies, so that
+    every state and every clipping by the store or the release limit is
+    exact in floating point; the grid then has 5 levels.
+    """
+    p, tab, kp, tpf = kernel_car()
+    step, ds = 5000.0, 5.0
+    e_max = kp[L.K_E_MAX]
+    eta = np.full(KINDS.size, 0.5)
+    f_max = np.zeros(KINDS.size)
+    if bucket_store:
+        # store window 3 ΔE; a traction decision draws 0, 1 or 2 ΔE (f_max ds / η = 2 or 4 ΔE),
+        # a braking segment puts back ΔE if there is room
+        kp = with_kp(kp, K_RESISTANCE=0.0, K_E_MIN=e_max - 3 * step, R_RELEASE=1e9,
+                     R_RELEASE_AT_STORE=0.0, R_RECOVERY=math.inf)
+        f_max[TRACTION] = [1000.0, 2000.0, 1000.0, 1000.0, 2000.0, 1000.0]
+        f_max[KINDS == KIND_BRAKING] = 2000.0
+        energy0 = kp[L.K_E_MIN] + 2 * step
+    else:
+        # release limit 3 ΔE at the wheels; a decision releases 0, 1 or 2 ΔE (f_max ds = 2 or 4 ΔE)
+        kp = with_kp(kp, K_RESISTANCE=0.0, K_E_MIN=e_max - 20 * step, R_RELEASE=3 * step,
+                     R_RELEASE_AT_STORE=0.0, R_RECOVERY=math.inf)
+        f_max[TRACTION] = [2000.0, 4000.0, 2000.0, 2000.0, 4000.0, 2000.0]
+        f_max[KINDS == KIND_BRAKING] = 2000.0
+        energy0 = kp[L.K_E_MIN] + 10 * step
+    return dict(p=p, tab=tab, kp=kp, ds=ds, dt=ds / SPEED, tpf=tpf, f_max=f_max, eta=eta,
+                omega_m=OMEGA * 4.0, energy0=energy0, step=step, bucket_store=bucket_store)
+
+
+def generic_case(bucket_store: bool):
+    """The real E2 supercapacitor (I²R loss, real efficiencies) with a smaller window and
+    release limit so that both bind; nothing is a multiple of ΔE = 50 kJ (5 levels)."""
+    p, tab, kp, tpf = kernel_car()
+    step, ds = 50e3, 10.0
+    kp = with_kp(kp, K_E_MIN=kp[L.K_E_MAX] - 3 * step, R_RELEASE=3 * step)
+    f_max = np.zeros(KINDS.size)
+    f_max[TRACTION] = [2950.0, 3700.0, 1830.0, 2470.0, 2600.0, 3300.0]
+    f_max[KINDS == KIND_BRAKING] = [3100.0, 2200.0]
+    eta = np.array([0.872, 0.861, 0.868, 0.875, 0.858, 1.0, 0.866, 0.879, 0.870, 1.0])
+    return dict(p=p, tab=tab, kp=kp, ds=ds, dt=ds / SPEED, tpf=tpf, f_max=f_max, eta=eta,
+                omega_m=OMEGA * 4.0, energy0=kp[L.K_E_MIN] + 117e3, step=step,
+                bucket_store=bucket_store)
+
+
+def run_dp(case: dict, sustain: bool = False):
+    out = np.zeros(KINDS.size)
+    fuel, levels, _ = fco_dynamic_programme(
+        case["p"], case["tab"], case["kp"], case["ds"], KINDS, case["dt"], OMEGA, ENGINE_FORCE,
+        case["tpf"], case["f_max"], case["eta"], case["omega_m"], case["energy0"],
+        POWER_LEVELS, case["step"], case["bucket_store"], sustain, out)
+    return fuel, levels, out
+
+
+def replay(case: dict, requests) -> tuple[float, float, np.ndarray]:
+    """Fuel [kg], final store energy [J] and forces used [N] of per-segment requests,
+    through ``step_state`` and ``segment_fuel`` in the DP's order of operations."""
+    e, r, c = case["energy0"], 0.0, 0.0
+    fuel = 0.0
+    used = np.zeros(KINDS.size)
+    for i, kind in enumerate(KINDS):
+        request = requests[i] if kind == KIND_TRACTION else case["f_max"][i]
+        u, e, r, c = step_state(case["kp"], kind, case["ds"], case["dt"][i], case["f_max"][i],
+                                case["eta"][i], case["omega_m"][i], request, e, r, c)
+        used[i] = u
+        fk = u if (kind == KIND_TRACTION and u > 0.0) else 0.0
+        fuel = fuel + segment_fuel(case["p"], case["tab"], OMEGA[i], ENGINE_FORCE[i], fk,
+                                   case["tpf"][i], case["dt"][i])
+    return fuel, e, used
+
+
+def enumerate_all(case: dict) -> list[tuple[float, float, np.ndarray]]:
+    """(fuel, final store energy, forces used) of every one of the 3^6 policies."""
+    out = []
+    for js in itertools.product(range(POWER_LEVELS), repeat=TRACTION.size):
+        req = np.zeros(KINDS.size)
+        for i, j in zip(TRACTION, js):
+            req[i] = case["f_max"][i] * j / (POWER_LEVELS - 1)
+        out.append(replay(case, req))
+    return out
+
+
+@pytest.mark.parametrize("sustain", [False, True], ids=["free", "charge-sustaining"])
+@pytest.mark.parametrize("bucket_store", [False, True], ids=["released", "store"])
+def test_dp_equals_exhaustive_enumeration_when_decisions_move_whole_steps(bucket_store, sustain):
+    case = exact_case(bucket_store)
+    fuel, levels, force = run_dp(case, sustain)
+    assert levels == 5
+    policies = enumerate_all(case)
+    fuels = np.array([f if not sustain or e >= case["energy0"] - 1e-6 else math.inf
+                      for f, e, _ in policies])
+    best = fuels.min()
+    # the problem is not trivial: the limits bind, the policies differ and the best one is
+    # neither all-off (the first) nor all-full (the last)
+    assert len(set(fuels.tolist())) > 20
+    assert 0 < int(fuels.argmin()) < fuels.size - 1
+    assert fuel == best
+    # the DP's policy, replayed, burns exactly the DP's fuel
+    replayed, energy_end, used = replay(case, force)
+    assert replayed == fuel
+    np.testing.assert_array_equal(used, force)
+    if sustain:
+        assert energy_end >= case["energy0"] - 1e-6
+
+
+@pytest.mark.parametrize("bucket_store", [False, True], ids=["released", "store"])
+def test_dp_is_a_real_policy_and_never_beats_enumeration_in_general(bucket_store):
+    case = generic_case(bucket_store)
+    fuel, levels, force = run_dp(case)
+    assert levels == 5
+    policies = enumerate_all(case)
+    fuels = np.array([f for f, _, _ in policies])
+    assert fuel >= fuels.min()
+    # the value the DP returns is the fuel of one of the policies, and its policy replays it
+    assert fuel in set(fuels.tolist())
+    replayed, _, used = replay(case, force)
+    assert replayed == fuel
+    np.testing.assert_array_equal(used, force)
+
+
+# =========================================================================== 2. the energy grid
+
+def dual_bound(problem: FCOProblem, levels: int = 21) -> float:
+    """Lagrangian upper bound on the fuel the FCO can save [kg].
+
+    Relaxes the store (window, losses, harvest) and keeps only the release
+    limit at the wheels: max Σ s_i(F) s.t. Σ F ds ≤ E_release over the DP's
+    decision grid; any multiplier λ ≥ 0 gives the bound Σ max_j (s_ij − λ e_ij) + λ E.
+    """
+    s, b, a, kp = problem.segments, problem.base, problem.arrays, problem.kers_arrays.kp
+    ds = problem.track.step
+    idx = np.flatnonzero((s["kind"] == KIND_TRACTION) & (s["f_max"] > 0.0))
+    frac = np.arange(levels) / (levels - 1)
+    sav = np.empty((idx.size, levels))
+    for n, i in enumerate(idx):
+        args = (b.engine_speed[i], s["engine_force"][i])
+        c0 = segment_fuel(a.params, a.fuel_flow, *args, 0.0, s["torque_per_force"][i], b.dt[i])
+        for j, f in enumerate(frac * s["f_max"][i]):
+            sav[n, j] = c0 - segment_fuel(a.params, a.fuel_flow, *args, f,
+                                          s["torque_per_force"][i], b.dt[i])
+    energy = s["f_max"][idx, None] * frac[None, :] * ds
+    limit = kp[L.R_RELEASE]
+    lams = np.concatenate(([0.0], np.logspace(-10, -5, 400)))
+    return min(float((sav - lam * energy).max(axis=1).sum() + lam * limit) for lam in lams)
+
+
+STEPS = [20e3, 10e3, 5e3, 2.5e3, 1.25e3]
+
+
+@pytest.mark.parametrize("name", [pytest.param("Catalunya", marks=needs_catalunya),
+                                  "hybridlap-park"])
+def test_refining_the_energy_grid_never_worsens_and_converges(name):
+    runs = [solved(name, energy_step=step)[1] for step in STEPS]
+    fuels = [r.fuel_fco for r in runs]
+    table = "; ".join(f"{s / 1e3:g} kJ: {r.fuel_fco:.6f} kg ({r.saving_pct:.3f} %)"
+                      for s, r in zip(STEPS, runs))
+    eps = 1e-12 * fuels[0]
+    worse = [(STEPS[k + 1], fuels[k + 1] - fuels[k]) for k in range(len(fuels) - 1)
+             if fuels[k + 1] > fuels[k] + eps]
+    last = abs(saving(runs[-1]) - saving(runs[-2])) / saving(runs[-1])
+    assert not worse and last < 1e-3, (
+        f"{name}: halving ΔE {'raised the fuel at ' + str(worse) + ' (step J, kg); ' if worse else ''}"
+        f"last refinement changes the saving by {100 * last:.2f} % (> 0.1 %); {table}")
+
+
+@pytest.mark.parametrize("name", [pytest.param("Catalunya", marks=needs_catalunya),
+                                  "hybridlap-park"])
+def test_dp_never_saves_more_than_the_lagrangian_bound(name):
+    problem, _ = solved(name)
+    bound = dual_bound(problem)
+    for step in STEPS:
+        r = solved(name, energy_step=step)[1]
+        assert saving(r) <= bound + 1e-9, (step, saving(r), bound)
+
+
+@pytest.mark.parametrize("name", [pytest.param("Catalunya", marks=needs_catalunya),
+                                  "hybridlap-park"])
+def test_default_grid_gets_close_to_the_attainable_saving(name):
+    """At the default 4 kJ / 21 levels the FCO should find nearly all that can be saved.
+
+    The attainable saving lies between a fine released-energy grid's result
+    (a real policy) and the Lagrangian bound (nothing can beat it)."""
+    problem, result = solved(name)
+    fine = solved(name, energy_step=312.5, bucket="released")[1]
+    bound = dual_bound(problem)
+    assert saving(fine) <= bound + 1e-9
+    assert saving(result) >= 0.98 * saving(fine), (
+        f"{name}: default FCO saves {saving(result):.5f} kg ({result.saving_pct:.3f} %), "
+        f"a 312.5 J released grid {saving(fine):.5f} kg ({fine.saving_pct:.3f} %), "
+        f"bound {bound:.5f} kg")
+
+
+@pytest.mark.parametrize("name", [pytest.param("Catalunya", marks=needs_catalunya),
+                                  "hybridlap-park"])
+def test_more_initial_charge_never_costs_fuel(name):
+    """A supercapacitor that starts fuller can follow any policy of an emptier one (more
+    energy available, lower I²R loss, the same release limit), so it never burns more."""
+    full = solved(name, initial_soc=1.0)[1]
+    half = solved(name, initial_soc=0.5)[1]
+    assert full.fuel_fco <= half.fuel_fco + 1e-12, (
+        f"{name}: SOC 1.0 -> {full.fuel_fco:.6f} kg, SOC 0.5 -> {half.fuel_fco:.6f} kg")
+
+
+# =========================================================================== 3. invariants
+
+def reference_flow(car: hl.Car, omega: np.ndarray, torque: np.ndarray) -> np.ndarray:
+    """Fuel flow [kg/s] from the car file's BSFC table, written out independently.
+
+    BSFC bilinear in (rpm, torque) and held at the edges; below the lowest
+    torque the line through the two lowest; no torque: the overrun flow.
+    """
+    fm = car.engine.fuel_map
+    rpm_grid, tq = np.asarray(fm.speed_rpm), np.asarray(fm.torque_nm)
+    bsfc = np.asarray(fm.bsfc_gkwh, dtype=float)
+    out = np.empty(omega.size)
+    for k, (w, t) in enumerate(zip(omega, torque)):
+        rpm = min(max(w / RPM, rpm_grid[0]), rpm_grid[-1])
+        col = np.array([np.interp(rpm, rpm_grid, bsfc[:, m]) for m in range(tq.size)])
+        if t <= 0.0:
+            out[k] = car.engine.fuel_map.overrun_fuel_flow_gs * 1e-3
+        elif t < tq[0]:
+            f0, f1 = col[0] * tq[0] * w / 3.6e9, col[1] * tq[1] * w / 3.6e9
+            out[k] = max(f0 + (f1 - f0) / (tq[1] - tq[0]) * (t - tq[0]), 0.0)
+        else:
+            out[k] = np.interp(t, tq, col) * t * w / 3.6e9
+    return out
+
+
+CONFIGS = [("E2", "fia-2009"), ("M1", "fia-2009"), ("E2", "fia-2014")]
+TRACKS = [pytest.param("Catalunya", marks=needs_catalunya), "hybridlap-park", "two-straights"]
+
+
+@pytest.mark.parametrize("name", TRACKS)
+@pytest.mark.parametrize("kers,rules", CONFIGS, ids=["-".join(c) for c in CONFIGS])
+def test_fco_keeps_limits_speed_and_fuel_accounting(name, kers, rules):
+    problem, r = solved(name, kers=kers, rules=rules)
+    s, b, trk = problem.segments, problem.base, problem.track
+    ds, n = trk.step, trk.n_segments
+    layout = load_kers(kers)
+    f = r.kers_force
+    dep, harv = np.maximum(f, 0.0), np.maximum(-f, 0.0)
+    vm = 0.5 * (b.speed[:-1] + b.speed[1:])
+    dt = 2.0 * ds / (b.speed[:-1] + b.speed[1:])
+    # fuel never above the lap without KERS; same speed profile, same lap time
+    assert r.fuel_fco <= r.fuel_no_kers
+    assert r.lap_time == pytest.approx(r.lap_time_no_kers, rel=1e-12, abs=0.0)
+    assert r.lap_time_no_kers == pytest.approx(dt.sum(), rel=1e-12)
+    # KERS deploys only in traction, never more than the engine gave; harvests only in braking
+    assert np.all(dep[s["kind"] != KIND_TRACTION] == 0.0)
+    assert np.all(harv[s["kind"] != KIND_BRAKING] == 0.0)
+    assert np.all(dep <= s["engine_force"] * (1 + 1e-12))
+    assert np.all(dep <= np.maximum(b.force, 0.0) * (1 + 1e-12))
+    if rules == "fia-2009":
+        # 60 kW in and out and 400 kJ out per lap, at the driven wheels
+        assert np.all(np.abs(f) * vm <= 60e3 * (1 + 1e-9))
+        assert (dep * ds).sum() <= 400e3 * (1 + 1e-9)
+        assert r.evaluation["released"] == pytest.approx((dep * ds).sum(), rel=1e-9)
+    else:
+        # 120 kW at the MGU-K shaft, 4 MJ out of and 2 MJ into the store per lap
+        eta_t = layout.motor.transmission_efficiency
+        assert np.all(dep * vm / eta_t <= 120e3 * (1 + 1e-9))
+        assert np.all(harv * vm * eta_t <= 120e3 * (1 + 1e-9))
+        out_store = (dep * ds / s["eta"]).sum()
+        into_store = (harv * ds * s["eta"]).sum()
+        assert out_store <= 4e6 and into_store <= 2e6
+        assert r.evaluation["released"] == pytest.approx(out_store, rel=1e-9)
+        assert r.evaluation["recovered"] == pytest.approx(into_store, rel=1e-9)
+    soc = r.state_of_charge
+    assert soc.size == n + 1 and np.all(soc <= 1.0 + 1e-9)
+    if layout.type == "flywheel":
+        # a flywheel spins down below its window by itself, but KERS never drains it there
+        below = np.flatnonzero(soc[1:] < -1e-9)
+        assert np.all(dep[below] == 0.0) or np.all(soc[1:][dep > 0] >= -1e-9)
+    else:
+        assert np.all(soc >= -1e-9)
+    # the fuel from the channels: flow x dt, and the flow from the car file's BSFC table
+    ch = r.channels
+    assert (ch["fuel_mass_flow_fco"].to_numpy() * dt).sum() == pytest.approx(r.fuel_fco,
+                                                                              rel=1e-12)
+    engine = np.where(s["kind"] == KIND_TRACTION, s["engine_force"] - dep, 0.0)
+    torque = engine * s["torque_per_force"]
+    np.testing.assert_allclose(ch["engine_torque_fco"].to_numpy(), torque, rtol=1e-9, atol=1e-9)
+    flow = reference_flow(problem.car_k, ch["engine_speed"].to_numpy(), torque)
+    assert (flow * dt).sum() == pytest.approx(r.fuel_fco, rel=2e-4)
+
+
+@pytest.mark.parametrize("name", TRACKS)
+@pytest.mark.parametrize("kers,rules", [("E2", "fia-2009"), ("E2", "fia-2014")],
+                         ids=["E2-fia-2009", "E2-fia-2014"])
+def test_charge_sustaining_ends_fuller_and_costs_fuel(name, kers, rules):
+    free = solved(name, kers=kers, rules=rules, initial_soc=0.5)[1]
+    held = solved(name, kers=kers, rules=rules, initial_soc=0.5, charge_sustaining=True)[1]
+    soc = held.state_of_charge
+    assert soc[-1] >= soc[0] - 1e-9
+    assert held.fuel_fco >= free.fuel_fco
+    assert held.fuel_fco <= held.fuel_no_kers
+
+
+@pytest.mark.parametrize("name,rules", [("two-straights", "fia-2009"),
+                                        pytest.param("Catalunya", "fia-2014",
+                                                     marks=needs_catalunya)])
+def test_charge_sustaining_is_feasible_whenever_doing_nothing_is(name, rules):
+    """A supercapacitor has no idle loss: with no deployment it ends as full as it started,
+    so a charge-sustaining FCO always has a feasible policy."""
+    r = solved(name, rules=rules, initial_soc=1.0, charge_sustaining=True)[1]
+    assert r.state_of_charge[-1] >= r.state_of_charge[0] - 1e-9
+    assert r.fuel_fco <= r.fuel_no_kers
+
+
+@pytest.mark.parametrize("name", [pytest.param("Catalunya", marks=needs_catalunya),
+                                  "hybridlap-park"])
+def test_engine_at_zero_brake_torque_still_burns_its_friction_fuel(name):
+    """Where the KERS supplies all of a traction segment's force, the engine still turns
+    at ω with zero brake torque: it burns the map's T → 0⁺ flow (the Willans intercept).
+    With fuel cut-off instead it would brake the car by its closed-throttle torque, which
+    nothing supplies, and the kept speed profile would be wrong."""
+    problem, r = solved(name)
+    s, ch = problem.segments, r.channels
+    traction = np.flatnonzero(s["kind"] == KIND_TRACTION)
+    omega = ch["engine_speed"].to_numpy()[traction]
+    idle = reference_flow(problem.car_k, omega, np.full(traction.size, 1e-9))
+    flow = ch["fuel_mass_flow_fco"].to_numpy()[traction]
+    short = flow < idle * (1 - 1e-6)
+    dt = problem.base.dt[traction]
+    assert not short.any(), (
+        f"{name}: {short.sum()} traction segments at zero engine torque burn the overrun "
+        f"flow, crediting {((idle - flow)[short] * dt[short]).sum():.5f} kg of the "
+        f"{saving(r):.5f} kg saving")
+
+
+# =========================================================================== 4. fuel-map shape
+
+MAP_RPM = [4000.0, 6000.0, 8000.0, 10000.0, 12000.0, 14000.0, 16000.0, 18000.0]
+MAP_TORQUE = [5.0, 10.0, 25.0, 50.0, 75.0, 100.0, 150.0, 200.0, 250.0, 300.0, 350.0]
+LOW_TORQUE = 150.0     # [N·m]
+SHAPES = {
+    # BSFC rising steeply with torque: ṁ ∝ T + T⁴/150³, marginal 1 + 4 (T/150)³
+    "rising-marginal": lambda t: 250.0 * (1.0 + (t / 150.0) ** 3),
+    # constant BSFC: ṁ ∝ T, constant marginal and no closed-throttle step
+    "constant-marginal": lambda t: 250.0,
+    # BSFC falling as 1/√T: ṁ ∝ √T, marginal falling with torque
+    "falling-marginal": lambda t: 250.0 * math.sqrt(150.0 / t),
+}
+
+
+@functools.cache
+def map_run(shape: str):
+    table = [[SHAPES[shape](t) for t in MAP_TORQUE] for _ in MAP_RPM]
+    car = base_car().with_changes(engine={"fuel_map": {
+        "speed_rpm": MAP_RPM, "torque_nm": MAP_TORQUE, "bsfc_gkwh": table,
+        "overrun_fuel_flow_gs": 0.0}})
+    problem = FCOProblem(car, track("hybridlap-park"))
+    return problem, problem.solve()
+
+
+def low_torque_share(problem, result) -> float:
+    """Share of the KERS energy deployed where the engine torque without KERS < LOW_TORQUE."""
+    e = np.maximum(result.kers_force, 0.0) * problem.track.step
+    return float(e[problem.base.engine_torque < LOW_TORQUE].sum() / e.sum())
+
+
+def ordered_policy(problem, high_first: bool) -> np.ndarray:
+    """Full KERS force on traction segments in order of engine torque, up to 400 kJ."""
+    s, torque = problem.segments, problem.base.engine_torque
+    idx = np.flatnonzero((s["kind"] == KIND_TRACTION) & (s["f_max"] > 0.0))
+    idx = idx[np.argsort(torque[idx])[::-1 if high_first else 1]]
+    energy = np.cumsum(s["f_max"][idx] * problem.track.step)
+    force = np.zeros(problem.track.n_segments)
+    chosen = idx[energy <= 400e3]
+    force[chosen] = s["f_max"][chosen]
+    return force
+
+
+def test_kers_follows_the_marginal_consumption_not_the_specific_consumption():
+    """Where the FCO puts the KERS energy depends on the shape of the fuel map.
+
+    KERS replaces engine torque at an unchanged engine speed, so segment i
+    saves ṁ(ω_i, T_i) − ṁ(ω_i, T_i − ΔT_i): what matters is the marginal
+    consumption ∂ṁ/∂T, not the specific consumption BSFC = ṁ/(T ω). On the
+    three constructed maps (same car, same lap, hybridlap-park):
+
+    - marginal rising with torque (BSFC rising steeply at high torque): the DP
+      puts its energy into full-load segments and leaves every segment below
+      150 N·m at zero KERS;
+    - constant marginal (constant BSFC, ṁ ∝ T ω): every joule at the wheels
+      saves BSFC/η_gearbox, so the DP, the high-torque-first policy and the
+      low-torque-first policy save the same fuel (to the 2 v_i/(v_i + v_i+1)
+      factor of the segment's mean speed);
+    - marginal falling with torque: the DP moves most of its energy below 150 N·m.
+
+    The paper says that its map's specific consumption falls as torque rises
+    and that the KERS is then kept off at low torque. BSFC falling with torque
+    alone does not imply that: a Willans map (the f1-2009 car's) has BSFC
+    falling with torque and a constant marginal, for which the DP is
+    indifferent. What keeps KERS off at low torque is a marginal consumption
+    that rises with torque, which this test shows the FCO honours.
+    """
+    rising, constant, falling = (map_run(k) for k in SHAPES)
+    assert low_torque_share(*rising) < 1e-3
+    assert low_torque_share(*falling) > 0.5
+    for problem, result in (rising, constant):
+        high = problem.evaluate(ordered_policy(problem, True))
+        low = problem.evaluate(ordered_policy(problem, False))
+        assert high["released"] == pytest.approx(low["released"], rel=0.01)
+        gains = [result.fuel_no_kers - x for x in (result.fuel_fco, high["fuel"], low["fuel"])]
+        if problem is constant[0]:
+            assert max(gains) / min(gains) < 1.02, gains
+        else:
+            assert gains[1] > 3.0 * gains[2] and gains[0] >= 0.99 * gains[1], gains
+
+
+# =========================================================================== 5. options
+
+@pytest.mark.parametrize("option,value", [
+    ("energy_step", 0.0), ("energy_step", -4e3), ("energy_step", math.nan),
+    ("power_levels", 1), ("power_levels", 0), ("power_levels", 2.5),
+    ("bucket", "energy"), ("bucket", "Store"),
+])
+def test_bad_options_raise_one_line_config_errors(option, value):
+    with pytest.raises(hl.ConfigError) as err:
+        FCOProblem(base_car(), track("oval"), **{option: value})
+    message = str(err.value)
+    assert "\n" not in message
+    assert option in message and re.search(re.escape(str(value)), message), message
