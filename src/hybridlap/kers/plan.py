@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ..exceptions import ConfigError, input_error
+from ..exceptions import ConfigError, HybridlapInputError, input_error
 
 
 @dataclass(frozen=True)
@@ -171,6 +171,8 @@ def parse_plan(text: str, zones: pd.DataFrame, n: int, distance: np.ndarray,
             pairs = [x.split("=") for x in t.split(":", 1)[1].split(",") if x.strip()]
             return zone_plan(zones, n, [int(a) for a, _ in pairs], [float(b) for _, b in pairs],
                              lap_energy)
+    except HybridlapInputError:
+        raise
     except (ValueError, ZeroDivisionError):
         raise input_error(ConfigError, "option --plan", "plan", text,
                           "expected longest:N, zones:A,B, shares:A=x,B=y, everywhere, none "
