@@ -391,6 +391,26 @@ class LTOResult:
         return pd.DataFrame(rows, columns=["zone", "kers_energy_j", "kers_energy_pct",
                                            "start_distance_m", "start_speed_mps", "length_m"])
 
+    @property
+    def channels(self) -> pd.DataFrame:
+        """Per segment: distance, speed with and without KERS [m/s], KERS power at the
+        wheels [W] and the store's state of charge [-]."""
+        p = self.problem
+        n = p.track.n_segments
+        v = self.lap.speed
+        return pd.DataFrame({
+            "distance": p.track.distance[:n],
+            "speed": v[:n],
+            "speed_no_kers": p.base.speed[:n],
+            "kers_power": self.kers.kers_force * 0.5 * (v[:-1] + v[1:]),
+            "state_of_charge": p.kers_arrays.soc(self.kers.store_energy[:n]),
+        })
+
+    def plot(self):
+        """KERS power and speed along the lap with the zone table, as a Figure."""
+        from ..plotting import plot_lto
+        return plot_lto(self)
+
     def summary(self) -> dict:
         p = self.problem
         return {
