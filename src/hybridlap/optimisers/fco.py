@@ -92,12 +92,19 @@ class FCOProblem:
                               f"gives {nb:.0f} state levels; use a larger step")
 
     def _bucket_store(self) -> bool:
+        """``auto``: the released energy (the paper's state) when the store holds the
+        lap's release with margin, the store energy otherwise or when the store
+        must be charge-sustaining."""
         if self.bucket != "auto":
             return self.bucket == "store"
+        if self.charge_sustaining:
+            return True
         kp = self.kers_arrays.kp
-        window = kp[L.K_E_MAX] - kp[L.K_E_MIN]
-        release_store = kp[L.R_RELEASE] if kp[L.R_RELEASE_AT_STORE] == 1.0 else kp[L.R_RELEASE] / 0.8
-        return not release_store < window
+        available = self.kers_arrays.initial_energy - kp[L.K_E_MIN]
+        eta = float(np.min(self.segments["eta"][self.segments["kind"] == KIND_TRACTION],
+                           initial=1.0))
+        release_store = kp[L.R_RELEASE] if kp[L.R_RELEASE_AT_STORE] == 1.0 else kp[L.R_RELEASE] / eta
+        return not release_store <= available
 
     def _span(self) -> float:
         kp = self.kers_arrays.kp
@@ -164,15 +171,16 @@ class FCOProblem:
         s, b, a, k = self.segments, self.base, self.arrays, self.kers_arrays
         n = self.track.n_segments
         force = np.zeros(n)
-        fuel, levels, evaluated = fco_dynamic_programme(
+        value, fuel, levels, evaluated = fco_dynamic_programme(
             a.params, a.fuel_flow, k.kp, self.track.step, s["kind"], b.dt, b.engine_speed,
             s["engine_force"], s["torque_per_force"], s["f_max"], s["eta"], s["omega_m"],
             k.initial_energy, int(self.power_levels), float(self.energy_step),
             self._bucket_store(), bool(self.charge_sustaining), force)
         runtime = _time.perf_counter() - t0
         if not np.isfinite(fuel):
-            raise InfeasibleError("FCO: no deployment keeps the store charge-sustaining "
-                                  "on this lap")
+            raise InfeasibleError(
+                f"FCO: no deployment on the {self.energy_step / 1e3:g} kJ grid keeps the store "
+                "charge-sustaining on this lap (try a finer energy step)")
         check = self.evaluate(force)
         if abs(check["fuel"] - fuel) > 1e-9 * max(fuel, 1e-12):
             warnings.warn(f"FCO: re-evaluated fuel {check['fuel']:.9f} kg differs from the DP's "

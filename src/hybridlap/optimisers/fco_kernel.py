@@ -16,34 +16,37 @@ Discretisation
 - **Decision** on a traction segment: the KERS force on the grid
   F_k = j / (n_P − 1) · F_max,i, j = 0 … n_P − 1 (0 %, 100 % and the levels
   between), where F_max,i is the smallest of the engine force, the rule power
-  at the wheels divided by the speed, and the machine's limits. A level that
-  the store or the per-lap release limit cannot supply is lowered to what
-  they allow.
-- **State**: the energy already released x (``bucket = "released"``, the
-  paper's choice) or the store's energy above its minimum
-  (``bucket = "store"``), on a grid of step ΔE: level b holds x ∈
-  [b ΔE, (b + 1) ΔE). Each level keeps one partial policy with its exact
-  released energy, store energy and recovered energy, so the dynamics carry
-  no rounding.
+  at the wheels over the segment's mean speed, and the machine's limits. A
+  level that the store or the release limit cannot supply is lowered to what
+  they allow. An engine left at zero brake torque still burns the fuel of its
+  own friction (the map's limit at zero torque), not the overrun flow: its
+  throttle is not closed, it only carries no load.
+- **State** x on a grid of step ΔE, x_b = b ΔE: the energy already released
+  (``bucket = "released"``, the paper's choice; the store is then assumed
+  never to bind, which holds when it holds the lap's release with margin), or
+  the store's energy above its minimum (``bucket = "store"``; the release
+  limit is then not a state and is checked on the result).
 
-Bellman recursion (forward, over stages)
-----------------------------------------
-With F_i(b) the least fuel of a policy over segments 0 … i−1 that ends in level b,
+Bellman recursion (backward, over stages)
+-----------------------------------------
+With V_i(x) the least fuel from segment i to the end of the lap in state x,
 
-    F_0(b_0) = 0,
-    F_{i+1}(b') = min over (b, j) with level(f_i(s_b, j)) = b' of  F_i(b) + c_i(s_b, j),
+    V_N(x) = 0   (with charge sustaining: a large cost per joule the store ends
+                  below its start charge, so that V stays finite and
+                  interpolable; a rebuilt policy that still ends short is
+                  reported as infeasible),
+    V_i(x_b) = min over j of  c_i(x_b, j) + V_{i+1}(f_i(x_b, j)),
 
-where s_b is the exact state kept at level b, f_i the segment's store and
-release update and c_i its fuel. In the paper's words, "if FC_k(x_i; E_n) <
-FC_m(x_i; E_n), FC_k is the best policy". The optimal policy is rebuilt
-backwards from the best final level (with charge sustaining: the best final
-level whose store ends at least as full as it started), following the parent
-links stored at every stage.
-
-Keeping one policy per level is exact when the policies that share a level
-have the same exact state, which holds when the decisions release multiples
-of ΔE; otherwise it is the usual state-grid approximation, which converges as
-ΔE falls (``hybridlap study fco-grid`` shows it).
+where f_i is the segment's state update (release or store balance, with the
+harvest of a braking segment and the supercapacitor's I²R loss) and c_i its
+fuel; V_{i+1} between grid points is interpolated linearly. In the paper's
+words, for each admissible energy level at each segment only the best policy
+is kept. The optimal policy is then rebuilt forwards from the start: at each
+segment, from the exact state reached, the decision minimising
+c_i + V_{i+1}(f_i) is taken and the state advanced exactly
+(:func:`step_state`). Where the decisions move the state by whole grid steps
+the interpolation is exact and so is the DP; otherwise it converges as ΔE
+falls (``hybridlap study fco-grid`` shows it).
 """
 
 from __future__ import annotations
@@ -53,7 +56,7 @@ import math
 import numpy as np
 from numba import njit
 
-from ..models.interp import interp_uniform
+from ..models.interp import interp_uniform, interp_uniform_2d
 from ..models.kers import (cvt_can_transfer, flywheel_speed, flywheel_spin_loss,
                            supercapacitor_loss, supercapacitor_voltage)
 from ..models.powertrain import clutch_engine_speed, fuel_mass_flow
@@ -79,12 +82,19 @@ def _store_loss(kp, energy, terminal_power, dt):
 
 @njit(cache=True)
 def segment_fuel(p, fuel_tab, omega, engine_force, kers_force, torque_per_force, dt):
-    """Fuel of one segment [kg] with the engine giving ``engine_force − kers_force`` [N]."""
+    """Fuel of one segment [kg] with the engine giving ``engine_force − kers_force`` [N].
+
+    A traction segment keeps its throttle open: with KERS carrying all of it
+    the engine burns its friction fuel (the map at zero torque). A segment
+    without engine force (braking, coasting) burns the overrun flow.
+    """
+    if engine_force <= 0.0:
+        return p[L.OVERRUN_FLOW] * dt
     f = engine_force - kers_force
     if f < 0.0:
         f = 0.0
-    flow = fuel_mass_flow(omega, f * torque_per_force, p[L.FUEL_W0], p[L.FUEL_DW], p[L.FUEL_T0],
-                          p[L.FUEL_DT], fuel_tab, p[L.OVERRUN_FLOW])
+    flow = interp_uniform_2d(omega, f * torque_per_force, p[L.FUEL_W0], p[L.FUEL_DW],
+                             p[L.FUEL_T0], p[L.FUEL_DT], fuel_tab)
     return flow * dt
 
 
@@ -131,7 +141,8 @@ def step_state(kp, kind, ds, dt, f_max, eta, omega_m, kers_force, energy, releas
     elif kind == KIND_BRAKING and f_max > 0.0:
         f = f_max
         room = (e_max - energy) / (eta * ds)
-        if f > room:
+        full = f >= room
+        if full:
             f = room
         rem = kp[L.R_RECOVERY] - recovered
         rem_f = rem / (eta * ds) if kp[L.R_RECOVERY_AT_STORE] == 1.0 else rem / ds
@@ -141,7 +152,9 @@ def step_state(kp, kind, ds, dt, f_max, eta, omega_m, kers_force, energy, releas
             f = 0.0
         terminal = f * ds * eta
         loss = _store_loss(kp, energy, terminal / dt, dt) if kp[L.K_TYPE] == 0.0 else 0.0
-        if terminal > loss:
+        if full and f == room:
+            energy = e_max      # the controller charges to full, its own loss included
+        elif terminal > loss:
             energy += terminal - loss
         recovered += terminal if kp[L.R_RECOVERY_AT_STORE] == 1.0 else f * ds
         used = -f
@@ -150,18 +163,6 @@ def step_state(kp, kind, ds, dt, f_max, eta, omega_m, kers_force, energy, releas
         if energy < 0.0:
             energy = 0.0
     return used, energy, released, recovered
-
-
-@njit(cache=True, inline="always")
-def _level(kp, energy, released, bucket_store, energy_step, nb):
-    """State level of an exact state: its released or store energy over ΔE."""
-    x = (energy - kp[L.K_E_MIN]) if bucket_store else released
-    b = int(x / energy_step)
-    if b < 0:
-        b = 0
-    if b >= nb:
-        b = nb - 1
-    return b
 
 
 @njit(cache=True)
@@ -225,11 +226,74 @@ def segment_limits(p, kp, eff_tab, ebrake_tab, cap_tab, total_ratios, ds, v, v_e
             out_omega_m[i] = omega_m
 
 
+@njit(cache=True, inline="always")
+def _state_of(kp, energy, released, bucket_store):
+    """The DP state of an exact state [J]."""
+    return energy - kp[L.K_E_MIN] if bucket_store else released
+
+
+@njit(cache=True, inline="always")
+def _value_at(values, x, origin, step):
+    """Linear interpolation of a value function on the state grid x_b = origin + b step.
+
+    +inf outside the grid, and between a feasible and an infeasible point
+    (except at the feasible point itself).
+    """
+    nb = values.shape[0]
+    f = (x - origin) / step
+    if f < -1e-9 or f > nb - 1 + 1e-9:
+        return INF
+    if f <= 0.0:
+        return values[0]
+    k = int(f)
+    if k >= nb - 1:
+        return values[nb - 1]
+    w = f - k
+    a = values[k]
+    b = values[k + 1]
+    if a == INF or b == INF:
+        if w < 1e-9:
+            return a
+        if w > 1.0 - 1e-9:
+            return b
+        return INF
+    return a * (1.0 - w) + b * w
+
+
+SHORTFALL_PENALTY = 1e-3
+"""Terminal cost of ending the lap below the start charge, with charge sustaining
+[kg of fuel per J]: about ten thousand times what a joule of KERS saves, so that
+the value function stays finite (and interpolates) near the feasibility boundary
+while any policy that can end full does."""
+
+
+@njit(cache=True, inline="always")
+def _next_value(values, i, n, x, origin, step, sustain, energy, energy0):
+    """V_{i+1} at state ``x``; at the lap's end the terminal cost."""
+    if i == n - 1:
+        if sustain and energy < energy0:
+            return SHORTFALL_PENALTY * (energy0 - energy)
+        return 0.0
+    return _value_at(values[i + 1], x, origin, step)
+
+
+@njit(cache=True, inline="always")
+def _request(kind, f_max, j, levels):
+    if kind != KIND_TRACTION or levels < 2:
+        return f_max if kind == KIND_BRAKING else 0.0
+    if j == levels - 1:
+        return f_max
+    return f_max * j / (levels - 1)
+
+
 @njit(cache=True)
 def fco_dynamic_programme(p, fuel_tab, kp, ds, kind, dt, omega, engine_force, torque_per_force,
                           f_max, eta, omega_m, energy0, n_levels_power, energy_step, bucket_store,
                           sustain, out_force):
-    """Forward DP over the segments; fills ``out_force`` with the optimal KERS force [N].
+    """Backward DP over the segments, then the forward rebuild of the policy.
+
+    Fills ``out_force`` with the optimal KERS force per segment [N] (> 0
+    deploying, < 0 harvesting).
 
     Parameters
     ----------
@@ -255,87 +319,89 @@ def fco_dynamic_programme(p, fuel_tab, kp, ds, kind, dt, omega, engine_force, to
     energy_step : float
         ΔE [J].
     bucket_store : bool
-        Grid on the store energy instead of the released energy.
+        State on the store energy instead of the released energy.
     sustain : bool
         The store must end at least as full as it started.
 
     Returns
     -------
-    (float, int, int)
-        Least lap fuel [kg] (inf if no policy is feasible), the number of
-        state levels and the number of states evaluated.
+    (float, float, int, int)
+        The DP's value V_0 at the start [kg] (inf if infeasible), the fuel of
+        the rebuilt policy [kg], the number of state levels and the number of
+        (state, decision) pairs evaluated.
     """
     n = kind.shape[0]
+    e_min = kp[L.K_E_MIN]
     if bucket_store:
-        span = kp[L.K_E_MAX] - kp[L.K_E_MIN]
+        span = kp[L.K_E_MAX] - e_min
     else:
         span = kp[L.R_RELEASE]
         if not math.isfinite(span):
-            span = kp[L.K_E_MAX] - kp[L.K_E_MIN]
-    nb = int(span / energy_step) + 2
-    fuel = np.full(nb, INF)
-    e = np.zeros(nb)
-    r = np.zeros(nb)
-    c = np.zeros(nb)
-    fuel_n = np.empty(nb)
-    e_n = np.empty(nb)
-    r_n = np.empty(nb)
-    c_n = np.empty(nb)
-    parent = np.full((n, nb), -1, dtype=np.int32)
-    force = np.zeros((n, nb))
-    b0 = _level(kp, energy0, 0.0, bucket_store, energy_step, nb)
-    fuel[b0] = 0.0
-    e[b0] = energy0
+            span = kp[L.K_E_MAX] - e_min
+    # the grid holds the start state exactly and reaches past the top of the range
+    x0 = _state_of(kp, energy0, 0.0, bucket_store)
+    origin = x0 - math.floor(x0 / energy_step + 1e-12) * energy_step
+    nb = int(math.ceil((span - origin) / energy_step - 1e-9)) + 1
+    if nb < 2:
+        nb = 2
+    values = np.empty((n + 1, nb))
+    values[n, :] = 0.0
     evaluated = 0
-    for i in range(n):
-        fuel_n[:] = INF
+    for i in range(n - 1, -1, -1):
         k = kind[i]
         levels = n_levels_power if (k == KIND_TRACTION and f_max[i] > 0.0) else 1
         for b in range(nb):
-            if fuel[b] == INF:
-                continue
+            x = origin + b * energy_step
+            if bucket_store:
+                e, r = e_min + x, 0.0
+            else:
+                e, r = energy0, x
+            best = INF
             for j in range(levels):
-                if k == KIND_TRACTION:
-                    request = f_max[i] * j / (levels - 1) if levels > 1 else 0.0
-                else:
-                    request = f_max[i]
+                req = _request(k, f_max[i], j, levels)
                 used, e2, r2, c2 = step_state(kp, k, ds, dt[i], f_max[i], eta[i], omega_m[i],
-                                              request, e[b], r[b], c[b])
-                cost = 0.0
-                if k == KIND_TRACTION:
-                    fk = used if used > 0.0 else 0.0
-                    cost = segment_fuel(p, fuel_tab, omega[i], engine_force[i], fk,
-                                        torque_per_force[i], dt[i])
-                else:
-                    cost = segment_fuel(p, fuel_tab, omega[i], engine_force[i], 0.0,
-                                        torque_per_force[i], dt[i])
-                total = fuel[b] + cost
+                                              req, e, r, 0.0)
+                if not bucket_store:
+                    e2 = energy0        # the store is assumed not to bind on this grid
+                cost = segment_fuel(p, fuel_tab, omega[i], engine_force[i],
+                                    used if used > 0.0 else 0.0, torque_per_force[i], dt[i])
+                val = cost + _next_value(values, i, n, _state_of(kp, e2, r2, bucket_store),
+                                         origin, energy_step, sustain and bucket_store, e2,
+                                         energy0)
                 evaluated += 1
-                b2 = _level(kp, e2, r2, bucket_store, energy_step, nb)
-                if total < fuel_n[b2]:
-                    fuel_n[b2] = total
-                    e_n[b2] = e2
-                    r_n[b2] = r2
-                    c_n[b2] = c2
-                    parent[i, b2] = b
-                    force[i, b2] = used
-        fuel, fuel_n = fuel_n, fuel
-        e, e_n = e_n, e
-        r, r_n = r_n, r
-        c, c_n = c_n, c
-    best = -1
-    for b in range(nb):
-        if fuel[b] == INF:
-            continue
-        if sustain and e[b] < energy0 - 1e-6:
-            continue
-        if best < 0 or fuel[b] < fuel[best]:
-            best = b
-    if best < 0:
-        return INF, nb, evaluated
-    total = fuel[best]
-    b = best
-    for i in range(n - 1, -1, -1):
-        out_force[i] = force[i, b]
-        b = parent[i, b]
-    return total, nb, evaluated
+                if val < best:
+                    best = val
+            values[i, b] = best
+    value0 = _value_at(values[0], x0, origin, energy_step)
+    if value0 == INF:
+        return INF, INF, nb, evaluated
+    # forward rebuild from the exact state
+    e, r, c = energy0, 0.0, 0.0
+    total = 0.0
+    for i in range(n):
+        k = kind[i]
+        levels = n_levels_power if (k == KIND_TRACTION and f_max[i] > 0.0) else 1
+        best = INF
+        best_state = (0.0, e, r, c)
+        best_cost = 0.0
+        for j in range(levels):
+            req = _request(k, f_max[i], j, levels)
+            used, e2, r2, c2 = step_state(kp, k, ds, dt[i], f_max[i], eta[i], omega_m[i], req,
+                                          e, r, c)
+            cost = segment_fuel(p, fuel_tab, omega[i], engine_force[i],
+                                used if used > 0.0 else 0.0, torque_per_force[i], dt[i])
+            e_look = e2 if bucket_store else energy0
+            val = cost + _next_value(values, i, n, _state_of(kp, e_look, r2, bucket_store),
+                                     origin, energy_step, sustain, e2, energy0)
+            if val < best:
+                best = val
+                best_state = (used, e2, r2, c2)
+                best_cost = cost
+        if best == INF:
+            return value0, INF, nb, evaluated
+        used, e, r, c = best_state
+        out_force[i] = used
+        total += best_cost
+    if sustain and e < energy0 - 1e-6:
+        return value0, INF, nb, evaluated
+    return value0, total, nb, evaluated

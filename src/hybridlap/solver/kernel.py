@@ -49,7 +49,7 @@ import numpy as np
 from numba import njit
 
 from ..models.aero import downforce, drag
-from ..models.interp import interp_uniform, interp_uniform_pair
+from ..models.interp import interp_uniform, interp_uniform_2d, interp_uniform_pair
 from ..models.loads import (axle_normal_load, body_normal_load, lateral_force_demand,
                             load_transfer_gain, road_factors)
 from ..models.powertrain import (best_gear, braking_gear, clutch_engine_speed, fuel_mass_flow,
@@ -1227,8 +1227,14 @@ def lap_channels(ds, road, p, fuel_tab, total_ratios, extra_force, v, gear, fx, 
         out_omega[i] = w
         out_torque[i] = torque
         out_throttle[i] = fe / favail[i] if favail[i] > 0.0 else 0.0
-        flow = fuel_mass_flow(w, torque, p[L.FUEL_W0], p[L.FUEL_DW], p[L.FUEL_T0], p[L.FUEL_DT],
-                              fuel_tab, p[L.OVERRUN_FLOW])
+        if fx[i] > 0.0 and favail[i] > 0.0:
+            # driving: the throttle is open even where KERS carries all the force, so the
+            # engine burns at least its friction fuel (the map at zero torque)
+            flow = interp_uniform_2d(w, torque, p[L.FUEL_W0], p[L.FUEL_DW], p[L.FUEL_T0],
+                                     p[L.FUEL_DT], fuel_tab)
+        else:
+            flow = fuel_mass_flow(w, torque, p[L.FUEL_W0], p[L.FUEL_DW], p[L.FUEL_T0],
+                                  p[L.FUEL_DT], fuel_tab, p[L.OVERRUN_FLOW])
         out_fuel_flow[i] = flow
         lap_time += dt
         fuel += flow * dt
