@@ -11,6 +11,17 @@ Usage::
                   [--no-plots]
     hybridlap recoverable [--car C] [--kers LAYOUT] [--rules R] [--database PATH]
                   [--tracks T1,T2,...] [--step S] [--out DIR] [--json] [--no-plots]
+    hybridlap fco [--car C] [--track T] [--step S] [--kers LAYOUT] [--rules R]
+                  [--energy-step KJ] [--power-levels N] [--charge-sustaining]
+                  [--out DIR] [--json] [--no-plots]
+    hybridlap lto [--car C] [--track T] [--step S] [--kers LAYOUT] [--rules R]
+                  [--method brute-force|exact] [--zones N] [--energy-unit PCT]
+                  [--resolution KJ] [--workers N] [--compare-heuristics]
+                  [--out DIR] [--json] [--no-plots]
+    hybridlap study {activation,power,initial-speed,gradient,zones,fco-grid}
+                  [--car C] [--track T] [--step S] [--kers LAYOUT] [--rules R]
+                  [--energy-steps KJ,...] [--power-levels N] [--out DIR] [--json]
+                  [--no-plots]
     hybridlap tracks
     hybridlap cars
     hybridlap kers
@@ -1068,6 +1079,691 @@ def _recoverable_table(table, summary: dict, plots: bool):
                    f"{summary['harvest_efficiency']:.3f}; wrote {files} to "
                    f"{summary['output_dir']}")
     return out
+
+
+# --------------------------------------------------------------------------- optimisers
+
+def integer_option(value: int, option: str, minimum: int) -> int:
+    """``value`` if it is an integer >= ``minimum``, else a ConfigError naming ``--option``."""
+    if int(value) != value or value < minimum:
+        raise input_error(ConfigError, f"option --{option}", option.replace("-", "_"), value,
+                          f"must be an integer >= {minimum}")
+    return int(value)
+
+
+def choice_option(value: str, option: str, choices: Iterable[str],
+                  source: str | None = None) -> str:
+    """``value`` if it is one of ``choices``, else a ConfigError naming ``--option``
+    (or ``source``, for a positional argument).
+
+    (argparse's ``choices`` would print the usage as well; the error policy wants one line.)
+    """
+    choices = tuple(choices)
+    if value not in choices:
+        raise input_error(ConfigError, source or f"option --{option}", option.replace("-", "_"),
+                          value, "must be one of " + ", ".join(choices))
+    return value
+
+
+def _print_frame(frame, title: str, columns: list[tuple[str, str, str]], caption: str = "",
+                 min_width: int = 110) -> None:
+    """Print the ``columns`` (``(column, header, format)``) of ``frame`` as a rich table."""
+    from rich.markup import escape
+    from rich.table import Table
+
+    table = Table(title=title, header_style="bold")
+    for _, header, _ in columns:
+        table.add_column(escape(header), justify="right", no_wrap=True)
+    for _, row in frame.iterrows():
+        table.add_row(*[fmt.format(row[col]) if not isinstance(row[col], str) else row[col]
+                        for col, _, fmt in columns])
+    if caption:
+        table.caption = caption
+    _console(min_width=min_width).print(table)
+
+
+def _quantity_table(title: str, rows: list[tuple[str, str, str]], caption: str = ""):
+    from rich.table import Table
+
+    table = Table(title=title, header_style="bold")
+    table.add_column("quantity")
+    table.add_column("value", justify="right")
+    table.add_column("unit")
+    for row in rows:
+        table.add_row(*row)
+    if caption:
+        table.caption = caption
+    return table
+
+
+def _kers_group_arguments(parser: argparse.ArgumentParser) -> None:
+    add_car_track_arguments(parser)
+    add_kers_arguments(parser, default=DEFAULT_KERS)
+
+
+# ..................................................................... fco
+
+DEFAULT_FCO_OUT = Path("hybridlap-out") / "fco"
+DEFAULT_ENERGY_STEP_KJ = 4.0
+DEFAULT_POWER_LEVELS = 21
+FCO_FILES = ("fco_channels.csv", "summary.json", "fig12_fuel_consumption.png",
+             "fig11_operating_points.png")
+
+_FCO_COLUMNS = {
+    "distance": "distance_m",
+    "speed": "speed_mps",
+    "kers_force": "kers_force_n",
+    "kers_power": "kers_power_w",
+    "engine_speed": "engine_speed_radps",
+    "engine_torque_no_kers": "engine_torque_no_kers_nm",
+    "engine_torque_fco": "engine_torque_fco_nm",
+    "fuel_mass_flow_no_kers": "fuel_mass_flow_no_kers_kgps",
+    "fuel_mass_flow_fco": "fuel_mass_flow_fco_kgps",
+}
+
+
+def fco_channels_frame(result):
+    """The FCO channels for ``fco_channels.csv``: one row per segment, unit-suffixed
+    columns plus speed_kmh and engine_speed_rpm (l/100 km at 0.75 kg/L)."""
+    ch = result.channels.copy()
+    ch.insert(ch.columns.get_loc("speed") + 1, "speed_kmh", ch["speed"] * MS_TO_KMH)
+    ch.insert(ch.columns.get_loc("engine_speed") + 1, "engine_speed_rpm",
+              ch["engine_speed"] / RPM)
+    return ch.rename(columns=_FCO_COLUMNS)
+
+
+def _fco_arguments(parser: argparse.ArgumentParser) -> None:
+    _kers_group_arguments(parser)
+    group = parser.add_argument_group("fuel consumption optimiser")
+    group.add_argument("--energy-step", type=float, default=DEFAULT_ENERGY_STEP_KJ, metavar="KJ",
+                       help=f"state grid step [kJ] (default {DEFAULT_ENERGY_STEP_KJ:g}: 100 "
+                            "levels over the 400 kJ release limit)")
+    group.add_argument("--power-levels", type=int, default=DEFAULT_POWER_LEVELS, metavar="N",
+                       help=f"KERS force levels from 0 to 100 %% per segment (default "
+                            f"{DEFAULT_POWER_LEVELS}: steps of 5 %%)")
+    group.add_argument("--charge-sustaining", action="store_true",
+                       help="end the lap with the store at least as full as it started")
+    add_output_arguments(parser, DEFAULT_FCO_OUT)
+
+
+def _fco_options(args: argparse.Namespace) -> tuple[float, int]:
+    """The validated ``(energy_step [J], power_levels)`` of the FCO options."""
+    step = positive_option(args.energy_step, "energy-step") * 1e3
+    return step, integer_option(args.power_levels, "power-levels", 2)
+
+
+def fco_summary(result, output_dir: Path | None = None) -> dict:
+    """``FCOResult.summary()`` plus litres (0.75 kg/L), the saving in kg and the folder."""
+    summary = dict(result.summary())
+    summary["fuel_no_kers_l"] = round(result.fuel_no_kers / FUEL_DENSITY_KG_PER_L, 6)
+    summary["fuel_fco_l"] = round(result.fuel_fco / FUEL_DENSITY_KG_PER_L, 6)
+    summary["fuel_saving_kg"] = round(result.fuel_no_kers - result.fuel_fco, 6)
+    summary["track_length_m"] = round(float(result.problem.track.length), 3)
+    summary["step_m"] = float(result.problem.track.step)
+    if output_dir is not None:
+        summary["output_dir"] = str(output_dir.absolute())
+    return summary
+
+
+@subcommand("fco", "fuel consumption optimiser: the least-fuel KERS use at the lap's speed "
+            "profile (Figs. 11-12)", _fco_arguments)
+def cmd_fco(args: argparse.Namespace) -> int:
+    """Fuel consumption optimisation (SAE 2008-01-2964).
+
+    The speed profile of the lap without KERS is kept; on every traction
+    segment KERS may supply part of the tyre force instead of the engine, which
+    then runs at the same speed with less torque. A dynamic programme over the
+    segments, with the released (or stored) energy on a grid of --energy-step
+    kJ as the state and --power-levels KERS force levels as the decisions,
+    finds the split that burns the least fuel under the store and the rules.
+
+    Writes into --out: fco_channels.csv (one row per segment: speed, KERS force
+    and power, state of charge, engine speed and torque, fuel flow and l/100 km
+    with and without KERS), summary.json, fig12_fuel_consumption.png (fuel
+    consumption along the lap with and without KERS, KERS power and state of
+    charge) and fig11_operating_points.png (engine operating points of the
+    longest traction zone on the BSFC map with KERS on and off). Litres at
+    0.75 kg/L.
+    """
+    from .optimisers.fco import FCOProblem
+
+    target = Path(args.out)
+    _check_output_target(target)
+    energy_step, levels = _fco_options(args)
+    layout, rules = load_kers_options(args)
+    car, track = load_car_and_track(args)
+    result = FCOProblem(car, track, kers=layout, rules=rules, energy_step=energy_step,
+                        power_levels=levels, charge_sustaining=args.charge_sustaining).solve()
+    summary = fco_summary(result, target)
+    plots = not args.no_plots
+    with staged_output(target, owned=FCO_FILES) as folder:
+        fco_channels_frame(result).to_csv(folder / "fco_channels.csv", index=False)
+        write_json(folder / "summary.json", summary)
+        if plots:
+            from . import plotting
+
+            plotting.save(plotting.plot_fco_fuel(result), folder / "fig12_fuel_consumption.png")
+            plotting.save(plotting.plot_fco_operating_points(result),
+                          folder / "fig11_operating_points.png")
+    if args.json:
+        emit_json(summary)
+    else:
+        _console(min_width=100).print(_fco_table(summary, plots))
+    return EXIT_OK
+
+
+def _fco_table(sm: dict, plots: bool):
+    rows = [
+        ("fuel per lap, no KERS", f"{sm['fuel_no_kers_kg']:.4f}", "kg"),
+        ("", f"{sm['fuel_no_kers_l']:.4f}", f"L (at {FUEL_DENSITY_KG_PER_L:g} kg/L)"),
+        ("fuel per lap, least-fuel KERS", f"{sm['fuel_fco_kg']:.4f}", "kg"),
+        ("", f"{sm['fuel_fco_l']:.4f}", "L"),
+        ("fuel saving", f"{sm['saving_pct']:.2f}", f"% ({sm['fuel_saving_kg'] * 1e3:.1f} g)"),
+        ("lap time", format_lap_time(sm["lap_time_s"]), "m:ss.sss (speed profile unchanged)"),
+        ("KERS released", f"{sm['kers_released_kj']:.1f}", "kJ"),
+        ("KERS recovered", f"{sm['kers_recovered_kj']:.1f}", "kJ"),
+        ("state of charge", f"{sm['soc_start'] * 100:.1f} \u2192 {sm['soc_end'] * 100:.1f}",
+         "% start \u2192 end" + (" (charge sustaining)" if sm["charge_sustaining"] else "")),
+        ("state grid", f"{sm['state_levels']}",
+         f"levels of {sm['energy_step_kj']:g} kJ ({sm['state']} energy)"),
+        ("decisions", f"{sm['power_levels']}", "KERS force levels per segment"),
+        ("states evaluated", f"{sm['states_evaluated']:,}", ""),
+        ("runtime", f"{sm['runtime_s']:.3f}", "s"),
+    ]
+    files = "fco_channels.csv, summary.json" + (
+        ", fig12_fuel_consumption.png, fig11_operating_points.png" if plots else "")
+    return _quantity_table(f"fuel consumption optimisation \u2014 {sm['car']} on {sm['track']}, "
+                           f"KERS {sm['kers']}, {sm['rules']}", rows,
+                           f"wrote {files} to {sm['output_dir']}")
+
+
+# ..................................................................... lto
+
+DEFAULT_LTO_OUT = Path("hybridlap-out") / "lto"
+LTO_METHODS = ("brute-force", "exact")
+LTO_FILES = ("lto_channels.csv", "zones.csv", "heuristics.csv", "summary.json", "lto.png")
+
+
+def _lto_arguments(parser: argparse.ArgumentParser) -> None:
+    _kers_group_arguments(parser)
+    group = parser.add_argument_group("lap time optimiser")
+    group.add_argument("--method", default="exact", metavar="M",
+                       help="brute-force (the paper's: every split of the energy over the "
+                            "--zones longest zones in steps of --energy-unit) or exact (an "
+                            "allocation over all zones at --resolution; default)")
+    group.add_argument("--zones", type=int, default=8, metavar="N",
+                       help="brute force: number of longest traction zones (default 8)")
+    group.add_argument("--energy-unit", type=float, default=10.0, metavar="PCT",
+                       help="brute force: energy step as a %% of the lap limit; must divide "
+                            "100 (default 10)")
+    group.add_argument("--resolution", type=float, default=1.0, metavar="KJ",
+                       help="exact method: energy grid [kJ] (default 1)")
+    group.add_argument("--workers", type=int, default=None, metavar="N",
+                       help="brute force: processes (default the machine's cores)")
+    group.add_argument("--compare-heuristics", action="store_true",
+                       help="also run the FCFB, LS and LBP rules of thumb and the exact "
+                            "method and compare their lap times")
+    add_output_arguments(parser, DEFAULT_LTO_OUT)
+
+
+def _lto_options(args: argparse.Namespace) -> dict:
+    """The validated LTO options as ``LTOProblem`` keywords, plus ``method``."""
+    method = choice_option(args.method, "method", LTO_METHODS)
+    zones = integer_option(args.zones, "zones", 1)
+    unit = args.energy_unit
+    if not (math.isfinite(unit) and 0.0 < unit <= 100.0) or abs(
+            100.0 / unit - round(100.0 / unit)) > 1e-9:
+        raise input_error(ConfigError, "option --energy-unit", "energy_unit", unit,
+                          "must be a percentage that divides 100 (e.g. 5, 10, 20, 25, 50)")
+    resolution = positive_option(args.resolution, "resolution") * 1e3
+    workers = None if args.workers is None else integer_option(args.workers, "workers", 1)
+    return {"method": method, "zones": zones, "energy_unit": unit / 100.0,
+            "resolution": resolution, "workers": workers}
+
+
+def _progress_eta(description: str):
+    """A rich progress bar on stderr with elapsed and remaining time (terminals only)."""
+    from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn,
+                               TimeElapsedColumn, TimeRemainingColumn)
+
+    console = _console(stderr=True)
+    return Progress(TextColumn(description), BarColumn(), MofNCompleteColumn(),
+                    TextColumn("laps"), TimeElapsedColumn(), TextColumn("eta"),
+                    TimeRemainingColumn(), console=console, transient=True,
+                    disable=not console.is_terminal)
+
+
+def solve_lto(problem, method: str):
+    """``problem.solve(method)``, with a progress bar on a terminal for the brute force."""
+    if method != "brute-force":
+        return problem.solve(method)
+    with _progress_eta("brute force") as progress:
+        task = progress.add_task("brute force", total=None)
+
+        def report(done: int, total: int) -> None:
+            progress.update(task, completed=done, total=total)
+
+        return problem.solve(method, progress=report)
+
+
+def heuristic_power(problem) -> float:
+    """The rule power limit at the wheels while deploying [W] (the heuristics' power)."""
+    from .solver.kernel import kers_machine, rule_power_at_wheels
+
+    kp = problem.kers_arrays.kp
+    a = problem.arrays
+    eta_t = kers_machine(1.0, 0, 0.0, a.params, kp, a.total_ratios,
+                         problem.kers_arrays.initial_energy, True)[2]
+    return float(rule_power_at_wheels(kp, eta_t, True))
+
+
+def compare_heuristics(problem, result, exact):
+    """Lap times of FCFB, LS and LBP (rule power, the lap's energy), the result and the
+    exact optimum, with the distance from the exact optimum [s]."""
+    import pandas as pd
+
+    from .optimisers.heuristics import fcfb_plan, longest_to_braking_plan, lowest_speed_plan
+
+    base = problem.base
+    power, energy = heuristic_power(problem), problem.lap_energy
+    rows = []
+    for name, plan in (("FCFB", fcfb_plan(base)),
+                       ("LS", lowest_speed_plan(base, power, energy)),
+                       ("LBP", longest_to_braking_plan(base, power, energy))):
+        lap, ka = problem.lap(plan)
+        rows.append({"strategy": name, "description": plan.description,
+                     "lap_time_s": lap.lap_time, "released_kj": ka.released / 1e3})
+    if result.method != "exact":
+        rows.append({"strategy": result.method, "description": result.plan.description,
+                     "lap_time_s": result.lap_time, "released_kj": result.kers.released / 1e3})
+    rows.append({"strategy": "exact", "description": "exact optimum",
+                 "lap_time_s": exact.lap_time, "released_kj": exact.kers.released / 1e3})
+    table = pd.DataFrame(rows)
+    table["gain_s"] = problem.base.lap_time - table["lap_time_s"]
+    table["vs_exact_s"] = table["lap_time_s"] - exact.lap_time
+    return table
+
+
+def lto_zones_frame(result):
+    """The paper's Chart 1 for ``zones.csv``: the zones that get energy."""
+    zt = result.zone_table
+    out = zt[["zone", "kers_energy_pct"]].copy()
+    out["kers_energy_kj"] = zt["kers_energy_j"] / 1e3
+    out["start_speed_kmh"] = zt["start_speed_mps"] * MS_TO_KMH
+    out["length_m"] = zt["length_m"]
+    out["start_distance_m"] = zt["start_distance_m"]
+    return out
+
+
+def lto_channels_frame(result):
+    """``lto_channels.csv``: per segment, values at its start; speeds with and without KERS,
+    KERS force and power at the wheels (segment mean), store energy and state of charge."""
+    import pandas as pd
+
+    p = result.problem
+    n = p.track.n_segments
+    lap, base, k = result.lap, p.base, result.kers
+    dt = np.asarray(lap.dt, dtype=float)
+    force = np.asarray(k.kers_force, dtype=float)
+    store = np.asarray(k.store_energy, dtype=float)
+    return pd.DataFrame({
+        "distance_m": p.track.distance[:n],
+        "time_s": np.concatenate(([0.0], np.cumsum(dt)[:-1])),
+        "time_no_kers_s": np.concatenate(([0.0], np.cumsum(base.dt)[:-1])),
+        "dt_s": dt,
+        "speed_mps": lap.speed[:n],
+        "speed_kmh": lap.speed[:n] * MS_TO_KMH,
+        "speed_no_kers_mps": base.speed[:n],
+        "speed_no_kers_kmh": base.speed[:n] * MS_TO_KMH,
+        "kers_force_n": force,
+        "kers_power_w": force * p.track.step / dt,
+        "store_energy_j": store[:n],
+        "state_of_charge": p.kers_arrays.soc(store[:n]),
+    })
+
+
+@subcommand("lto", "lap time optimiser: the KERS energy per traction zone for the fastest "
+            "lap (Chart 1)", _lto_arguments)
+def cmd_lto(args: argparse.Namespace) -> int:
+    """Lap time optimisation (SAE 2008-01-2964).
+
+    --method brute-force is the paper's: the lap's KERS energy is split over
+    the --zones longest traction zones in steps of --energy-unit % and every
+    split is simulated as a full lap (deploying at maximum power from each
+    zone's start), in parallel, with a progress bar on a terminal. --method
+    exact shares the energy over all the zones by a dynamic programme on each
+    zone's time-against-energy curve at --resolution kJ.
+
+    Writes into --out: lto_channels.csv (one row per segment: speed with and
+    without KERS, KERS force and power, store energy and state of charge),
+    zones.csv (the paper's Chart 1: zone, energy share and kJ, start speed,
+    length), summary.json, lto.png and, with --compare-heuristics,
+    heuristics.csv (FCFB, LS, LBP, the result and the exact optimum).
+    """
+    from .optimisers.lto import LTOProblem
+
+    target = Path(args.out)
+    _check_output_target(target)
+    opts = _lto_options(args)
+    method = opts.pop("method")
+    layout, rules = load_kers_options(args)
+    car, track = load_car_and_track(args)
+    problem = LTOProblem(car, track, kers=layout, rules=rules, **opts)
+    result = solve_lto(problem, method)
+    comparison = None
+    if args.compare_heuristics:
+        exact = result if method == "exact" else problem.solve("exact")
+        comparison = compare_heuristics(problem, result, exact)
+    summary = dict(result.summary())
+    zones = lto_zones_frame(result)
+    summary["zones_used"] = [int(z) for z in result.zone_numbers] if method == "brute-force" \
+        else int(len(problem.zone_table))
+    summary["chart1"] = zones.round(4).to_dict(orient="records")
+    if comparison is not None:
+        summary["heuristics"] = comparison.round(4).to_dict(orient="records")
+    summary["step_m"] = float(track.step)
+    summary["output_dir"] = str(target.absolute())
+    plots = not args.no_plots
+    with staged_output(target, owned=LTO_FILES) as folder:
+        lto_channels_frame(result).to_csv(folder / "lto_channels.csv", index=False)
+        zones.to_csv(folder / "zones.csv", index=False)
+        if comparison is not None:
+            comparison.to_csv(folder / "heuristics.csv", index=False)
+        write_json(folder / "summary.json", summary)
+        if plots:
+            from . import plotting
+
+            plotting.save(plotting.plot_lto(result, comparison), folder / "lto.png")
+    if args.json:
+        emit_json(summary)
+    else:
+        _print_lto(result, summary, zones, comparison, plots)
+    return EXIT_OK
+
+
+def _print_lto(result, sm: dict, zones, comparison, plots: bool) -> None:
+    console = _console(min_width=100)
+    rows = [
+        ("method", sm["method"], ""),
+        ("lap time", format_lap_time(result.lap_time), "m:ss.sss"),
+        ("lap time, KERS off", format_lap_time(result.lap_time_no_kers),
+         "m:ss.sss (same car and mass)"),
+        ("KERS gain", f"{result.gain:+.3f}", "s"),
+        ("KERS released", f"{sm['kers_released_kj']:.1f}", "kJ"),
+        ("laps simulated", f"{sm['laps_simulated']:,}",
+         f"(+ {sm['zone_runs']:,} zone runs)" if sm["zone_runs"] else ""),
+        ("runtime", f"{result.runtime:.3f}", "s"),
+    ]
+    console.print(_quantity_table(f"lap time optimisation \u2014 {sm['car']} on {sm['track']}, "
+                                  f"KERS {sm['kers']}, {sm['rules']}", rows))
+    _print_frame(zones, "KERS energy per traction zone (Chart 1)", [
+        ("zone", "zone", "{:.0f}"), ("kers_energy_pct", "KERS energy\n[%]", "{:.1f}"),
+        ("kers_energy_kj", "KERS energy\n[kJ]", "{:.1f}"),
+        ("start_speed_kmh", "start speed\n[km/h]", "{:.1f}"),
+        ("length_m", "length\n[m]", "{:.0f}"), ("start_distance_m", "starts at\n[m]", "{:.0f}")])
+    if comparison is not None:
+        _print_frame(comparison, "rules of thumb against the optimum", [
+            ("strategy", "strategy", "{}"), ("lap_time_s", "lap time\n[s]", "{:.3f}"),
+            ("gain_s", "gain vs\nKERS off [s]", "{:+.3f}"),
+            ("vs_exact_s", "vs exact\noptimum [s]", "{:+.3f}"),
+            ("released_kj", "released\n[kJ]", "{:.1f}")])
+    files = "lto_channels.csv, zones.csv" + (", heuristics.csv" if comparison is not None
+                                             else "") + ", summary.json"
+    console.print(f"wrote {files}{', lto.png' if plots else ''} to {sm['output_dir']}")
+
+
+# ..................................................................... studies
+
+STUDIES = ("activation", "power", "initial-speed", "gradient", "zones", "fco-grid")
+STUDY_TRACKS = {"activation": "kers-oval", "power": "kers-oval", "initial-speed": "two-straights",
+                "gradient": "kers-hill"}
+"""Built-in track of each constructed-track study (``zones`` and ``fco-grid`` take a circuit)."""
+DEFAULT_STUDY_OUT = Path("hybridlap-out") / "study-<name>"
+DEFAULT_FCO_GRID_KJ = (40.0, 20.0, 10.0, 5.0, 4.0, 2.0, 1.0)
+STUDY_FILES = {
+    "activation": ("study_activation.csv", "fig13_activation_point.png"),
+    "power": ("study_power_rate.csv", "power_rate.png"),
+    "initial-speed": ("study_initial_speed.csv", "initial_speed_profiles.csv",
+                      "fig14_initial_speed.png"),
+    "gradient": ("study_gradient.csv", "fig15_gradient.png"),
+    "zones": ("study_zones.csv", "chart1.csv", "fig16_zones.png"),
+    "fco-grid": ("fco_grid.csv", "fig8_fco_grid.png"),
+}
+
+
+def _study_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("study", metavar="NAME", help="the study: " + ", ".join(STUDIES))
+    _kers_group_arguments(parser)
+    parser.set_defaults(track=None)
+    for action in parser._actions:
+        if action.dest == "track":
+            action.help = ("built-in track name, racetrack-database CSV or track TOML file; "
+                           "default: zones and fco-grid the Catalunya racing line of the "
+                           "racetrack database if found, else hybridlap-park; the others "
+                           "their built-in study track")
+    group = parser.add_argument_group("fco-grid")
+    group.add_argument("--energy-steps", default=None, metavar="KJ,KJ,...",
+                       help="state grid steps [kJ] (default "
+                            + ",".join(f"{s:g}" for s in DEFAULT_FCO_GRID_KJ) + ")")
+    group.add_argument("--power-levels", type=int, default=DEFAULT_POWER_LEVELS, metavar="N",
+                       help=f"KERS force levels (default {DEFAULT_POWER_LEVELS})")
+    add_output_arguments(parser, DEFAULT_STUDY_OUT)
+
+
+def default_circuit() -> str:
+    """The Catalunya racing line of the racetrack database if present, else hybridlap-park."""
+    database = default_database()
+    if database is not None:
+        for path in (database / "racelines" / "Catalunya.csv", database / "Catalunya.csv"):
+            if path.is_file():
+                return str(path)
+    return DEFAULT_TRACK
+
+
+def _energy_steps(text: str | None) -> list[float]:
+    if text is None:
+        return list(DEFAULT_FCO_GRID_KJ)
+    steps = []
+    for part in text.split(","):
+        try:
+            value = float(part)
+        except ValueError:
+            value = math.nan
+        if not (math.isfinite(value) and value > 0.0):
+            raise input_error(ConfigError, "option --energy-steps", "energy_steps", part.strip(),
+                              "must be comma-separated numbers > 0 [kJ]")
+        steps.append(value)
+    if len(set(steps)) < 2:
+        raise input_error(ConfigError, "option --energy-steps", "energy_steps", text,
+                          "needs at least two different steps")
+    return sorted(set(steps), reverse=True)
+
+
+def fco_grid(car, track, layout, rules, steps_kj: Iterable[float],
+             power_levels: int = DEFAULT_POWER_LEVELS, progress=None):
+    """FCO accuracy against runtime for several state-grid steps (the paper's Fig. 8).
+
+    One FCO run per step (kJ) with the ``fco`` command's other settings; the
+    error is against the finest step. ``progress(done, total)`` is called
+    after each run.
+    """
+    import pandas as pd
+
+    from .optimisers.fco import FCOProblem
+
+    steps = sorted(set(float(s) for s in steps_kj), reverse=True)
+    rows = []
+    for i, s in enumerate(steps, start=1):
+        r = FCOProblem(car, track, kers=layout, rules=rules, energy_step=s * 1e3,
+                       power_levels=power_levels).solve()
+        rows.append({"energy_step_kj": s, "state_levels": int(r.levels),
+                     "states_evaluated": int(r.evaluated), "fuel_fco_kg": r.fuel_fco,
+                     "fuel_no_kers_kg": r.fuel_no_kers, "saving_pct": r.saving_pct,
+                     "runtime_s": r.runtime})
+        if progress is not None:
+            progress(i, len(steps))
+    table = pd.DataFrame(rows)
+    ref = float(table["fuel_fco_kg"].iloc[-1])
+    ref_saving = float(table["saving_pct"].iloc[-1])
+    table["fuel_error_g"] = (table["fuel_fco_kg"] - ref) * 1e3
+    table["fuel_error_pct"] = (table["fuel_fco_kg"] - ref) / ref * 100.0
+    table["saving_error_pts"] = table["saving_pct"] - ref_saving
+    return table
+
+
+_STUDY_COLUMNS = {
+    "activation": [("activation_offset_m", "offset\n[m]", "{:.0f}"),
+                   ("lap_time_s", "lap time\n[s]", "{:.3f}"), ("gain_s", "gain\n[s]", "{:.3f}"),
+                   ("lap_time_tyre_aware_s", "tyre-aware\nlap time [s]", "{:.3f}"),
+                   ("gain_tyre_aware_s", "tyre-aware\ngain [s]", "{:.3f}"),
+                   ("released_kj", "released\n[kJ]", "{:.0f}")],
+    "power": [("power_kw", "power\n[kW]", "{:.0f}"), ("lap_time_s", "lap time\n[s]", "{:.3f}"),
+              ("gain_s", "gain\n[s]", "{:.3f}"),
+              ("lap_time_tyre_aware_s", "tyre-aware\nlap time [s]", "{:.3f}"),
+              ("gain_tyre_aware_s", "tyre-aware\ngain [s]", "{:.3f}"),
+              ("released_kj", "released\n[kJ]", "{:.0f}")],
+    "initial-speed": [("zone", "zone", "{:.0f}"),
+                      ("entry_speed_kmh", "entry speed\n[km/h]", "{:.1f}"),
+                      ("length_m", "length\n[m]", "{:.0f}"),
+                      ("lap_time_s", "lap time\n[s]", "{:.3f}"), ("gain_s", "gain\n[s]", "{:.3f}"),
+                      ("released_kj", "released\n[kJ]", "{:.0f}"),
+                      ("eq8_speed_gain_kmh", "Eq. (8) \u0394v\n[km/h]", "{:.1f}")],
+    "gradient": [("zone", "zone", "{:.0f}"), ("mean_gradient_pct", "gradient\n[%]", "{:+.2f}"),
+                 ("entry_speed_kmh", "entry speed\n[km/h]", "{:.1f}"),
+                 ("lap_time_s", "lap time\n[s]", "{:.3f}"), ("gain_s", "gain\n[s]", "{:.3f}"),
+                 ("released_kj", "released\n[kJ]", "{:.0f}")],
+    "zones": [("zone", "zone", "{:.0f}"), ("start_distance_m", "starts at\n[m]", "{:.0f}"),
+              ("length_m", "length\n[m]", "{:.0f}"),
+              ("entry_speed_kmh", "entry speed\n[km/h]", "{:.1f}"),
+              ("kers_energy_kj", "KERS energy\n[kJ]", "{:.1f}"),
+              ("kers_energy_pct", "KERS energy\n[%]", "{:.1f}")],
+    "fco-grid": [("energy_step_kj", "\u0394E\n[kJ]", "{:g}"),
+                 ("state_levels", "state\nlevels", "{:.0f}"),
+                 ("fuel_fco_kg", "fuel\n[kg]", "{:.5f}"), ("saving_pct", "saving\n[%]", "{:.3f}"),
+                 ("fuel_error_g", "error vs finest\n[g]", "{:+.3f}"),
+                 ("fuel_error_pct", "error vs finest\n[%]", "{:+.4f}"),
+                 ("runtime_s", "runtime\n[s]", "{:.3f}")],
+}
+_STUDY_TITLES = {
+    "activation": "lap time against the KERS activation point (Fig. 13)",
+    "power": "lap time against the KERS power at equal energy",
+    "initial-speed": "the same energy on two straights with different entry speeds (Fig. 14)",
+    "gradient": "uphill against downhill deployment (Fig. 15)",
+    "zones": "the exact optimum's KERS energy per traction zone (Chart 1, Fig. 16)",
+    "fco-grid": "FCO accuracy against runtime by state-grid step (Fig. 8)",
+}
+
+
+def _records(frame) -> list[dict]:
+    """JSON-safe rows of a DataFrame (numpy scalars to Python)."""
+    return json.loads(frame.to_json(orient="records", double_precision=10))
+
+
+@subcommand("study", "the paper's KERS studies: activation, power, initial-speed, gradient, "
+            "zones, fco-grid", _study_arguments)
+def cmd_study(args: argparse.Namespace) -> int:
+    """The deployment studies of SAE 2008-01-2964 and the FCO grid study.
+
+    - activation: lap time against the activation point, 50 % of the energy
+      on each straight of kers-oval (Fig. 13), for the paper's deployment
+      and the tyre-aware one;
+    - power: lap time against the KERS power at equal energy (kers-oval);
+    - initial-speed: all the energy on one of two equal straights with
+      different entry speeds (two-straights; Fig. 14, Eq. 8);
+    - gradient: uphill against downhill deployment (kers-hill; Fig. 15);
+    - zones: the exact optimum's energy per traction zone against zone length
+      and entry speed (Chart 1, Fig. 16);
+    - fco-grid: FCO accuracy against runtime for several state-grid steps
+      (Fig. 8; --energy-steps, --power-levels).
+
+    zones and fco-grid run on --track, default the Catalunya racing line of
+    the racetrack database when it is found, else hybridlap-park; the other
+    studies run on their built-in track unless --track is given. Each study
+    writes its table as CSV, a plot and summary.json into --out (default
+    hybridlap-out/study-<name>) and prints the table.
+    """
+    from .optimisers import studies
+
+    name = choice_option(args.study, "study", STUDIES, source="argument NAME")
+    target = (Path("hybridlap-out") / f"study-{name}" if args.out == DEFAULT_STUDY_OUT
+              else Path(args.out))
+    _check_output_target(target)
+    if name != "fco-grid" and args.energy_steps is not None:
+        raise input_error(ConfigError, "option --energy-steps", "energy_steps",
+                          args.energy_steps, "is only for the fco-grid study")
+    steps = _energy_steps(args.energy_steps) if name == "fco-grid" else None
+    levels = integer_option(args.power_levels, "power-levels", 2)
+    layout, rules = load_kers_options(args)
+    if args.track is None:
+        args.track = STUDY_TRACKS.get(name) or default_circuit()
+    car, track = load_car_and_track(args)
+    what = f"{car.name} + KERS {layout.name}, {rules.name}, {track.name} (step {track.step:.3g} m)"
+    summary: dict = {"study": name, "car": car.name, "kers": layout.name, "rules": rules.name,
+                     "track": track.name, "track_source": str(track.source), "step_m":
+                     float(track.step)}
+    extra_csv = {}
+    if name == "activation":
+        table = studies.activation_point(car, track, kers=layout, rules=rules)
+        best = table.loc[table["lap_time_s"].idxmin()]
+        best_t = table.loc[table["lap_time_tyre_aware_s"].idxmin()]
+        summary["best_offset_m"] = float(best["activation_offset_m"])
+        summary["best_offset_tyre_aware_m"] = float(best_t["activation_offset_m"])
+    elif name == "power":
+        table = studies.power_rate(car, track, kers=layout, rules=rules)
+    elif name == "initial-speed":
+        table, profiles = studies.initial_speed(car, track, kers=layout, rules=rules)
+        extra_csv["initial_speed_profiles.csv"] = profiles
+        summary["time_difference_s"] = float(table["lap_time_s"].max()
+                                             - table["lap_time_s"].min())
+        summary["faster_zone"] = int(table.loc[table["lap_time_s"].idxmin(), "zone"])
+    elif name == "gradient":
+        table = studies.gradient(car, track, kers=layout, rules=rules)
+        summary["gain_difference_s"] = float(table["gain_s"].max() - table["gain_s"].min())
+    elif name == "zones":
+        table = studies.zone_analysis(car, track, kers=layout, rules=rules)
+        chart = table[table["kers_energy_kj"] > 0.0].reset_index(drop=True)
+        extra_csv["chart1.csv"] = chart
+        summary["lap_time_s"] = float(table.attrs["lap_time_s"])
+        summary["lap_time_no_kers_s"] = float(table.attrs["lap_time_no_kers_s"])
+        summary["gain_s"] = summary["lap_time_no_kers_s"] - summary["lap_time_s"]
+    else:
+        with _progress() as progress:
+            task = progress.add_task("fco-grid", total=len(steps))
+            table = fco_grid(car, track, layout, rules, steps, levels,
+                             progress=lambda done, total: progress.update(task, completed=done))
+        summary["power_levels"] = levels
+    summary["rows"] = _records(table)
+    summary["output_dir"] = str(target.absolute())
+    files = STUDY_FILES[name]
+    plots = not args.no_plots
+    with staged_output(target, owned=files + ("summary.json",)) as folder:
+        table.to_csv(folder / files[0], index=False)
+        for csv_name, frame in extra_csv.items():
+            frame.to_csv(folder / csv_name, index=False)
+        write_json(folder / "summary.json", summary)
+        if plots:
+            from . import plotting
+
+            if name == "activation":
+                fig = plotting.plot_activation_study(table, what)
+            elif name == "power":
+                fig = plotting.plot_power_rate_study(table, what)
+            elif name == "initial-speed":
+                fig = plotting.plot_initial_speed_study(table, profiles, what)
+            elif name == "gradient":
+                fig = plotting.plot_gradient_study(table, what)
+            elif name == "zones":
+                fig = plotting.plot_zone_study(table, what)
+            else:
+                fig = plotting.plot_fco_grid(table, what + f", {levels} power levels")
+            plotting.save(fig, folder / files[-1])
+    if args.json:
+        emit_json(summary)
+    else:
+        written = [f for f in files if plots or not f.endswith(".png")] + ["summary.json"]
+        _print_frame(table, f"study {name}: {_STUDY_TITLES[name]}", _STUDY_COLUMNS[name],
+                     f"{what}; wrote {', '.join(written)} to {summary['output_dir']}")
+    return EXIT_OK
 
 
 if __name__ == "__main__":  # pragma: no cover

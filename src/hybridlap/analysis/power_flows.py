@@ -18,7 +18,9 @@ one speed to another (Fig. 5: 300 to 100 km/h at μ = 1.35 and 1.7) and books
 the energy that goes into each sink and into the KERS store.
 
 The formulas are built on the numba model functions of :mod:`hybridlap.models`
-(scalar floats), vectorised here with :func:`numpy.vectorize`. Car-level
+(scalar floats), vectorised here with :func:`numpy.vectorize`, and on the lap
+kernel's own helpers for engine braking, the KERS machine limits and the rule
+power at the wheels (:mod:`hybridlap.solver.kernel`). Car-level
 quantities use the car exactly as the lap kernel does: speed-dependent aero
 tables, load-sensitive friction at the mean tyre load (the effective μ of
 Eq. (4)), the braking gear and the equivalent mass of Eq. (6) per gear,
@@ -39,14 +41,15 @@ import pandas as pd
 from ..exceptions import ConfigError, input_error
 from ..models.aero import downforce, drag
 from ..models.interp import interp_uniform, interp_uniform_pair
-from ..models.kers import (braking_split, cvt_can_transfer, flywheel_speed, flywheel_spin_loss,
-                           motor_wheel_force_limit, supercapacitor_loss, supercapacitor_voltage)
+from ..models.kers import (braking_split, flywheel_speed, flywheel_spin_loss, supercapacitor_loss,
+                           supercapacitor_voltage)
 from ..models.loads import axle_normal_load, body_normal_load, load_transfer_gain
 from ..models.powertrain import braking_gear, engine_speed
 from ..models.resistance import GRAVITY, rolling_resistance
 from ..models.tyre import friction_coefficient
 from ..solver import layout as L
-from ..solver.kernel import braking_force_limit
+from ..solver.kernel import (braking_force_limit, engine_brake_force, kers_machine,
+                             rule_power_at_wheels)
 from ..vehicle import Car, pack_car
 
 __all__ = ["drag_power", "rolling_power", "normal_load", "max_braking_power",
@@ -333,13 +336,11 @@ class _Vehicle:
     def engine_brake_force(self, v: float, g: int) -> float:
         """Closed-throttle engine braking at the wheels in gear ``g`` [N].
 
-        ``T_e(ω) τ / (R η)``: the driveline losses add to the engine's drag.
+        ``T_e(ω) τ / (R η)``: the driveline losses add to the engine's drag
+        (the lap kernel's :func:`~hybridlap.solver.kernel.engine_brake_force`).
         """
-        p = self.p
-        tau = self.arrays.total_ratios[g]
-        w = engine_speed(v, tau, self.radius)
-        torque = interp_uniform(w, p[L.ENGINE_W0], p[L.ENGINE_DW], self.arrays.braking_torque)
-        return torque * tau / (self.radius * p[L.EFFICIENCY])
+        return engine_brake_force(v, g, self.p, self.arrays.braking_torque,
+                                  self.arrays.total_ratios)
 
     def rear_capacity(self, nb: float, fz: float, meq: float, net_force: float) -> float:
         """Rear axle braking limit with the forward load transfer of ``net_force`` [N]."""
@@ -368,27 +369,15 @@ class _Vehicle:
             Wheels to store terminals, η_t η_e [-].
         """
         kp = self.kers.kp
-        p = self.p
-        radius = self.radius
-        eta_t = kp[L.K_TRANS_EFF]
         tau = self.arrays.total_ratios[g]
-        if kp[L.K_POSITION] == 0.0:          # E1: turns with the engine, through the gearbox
-            omega_m = engine_speed(v, tau, radius) * kp[L.K_RATIO]
-            per_torque = kp[L.K_RATIO] * tau / radius
-            eta_t *= p[L.EFFICIENCY]
-        else:
-            omega_m = v * kp[L.K_RATIO] / radius
-            per_torque = kp[L.K_RATIO] / radius
+        w_engine = engine_speed(v, tau, self.radius)
+        force, omega_m, eta_t = kers_machine(v, g, w_engine, self.p, kp,
+                                             self.arrays.total_ratios, energy, False)
         if kp[L.K_TYPE] == 0.0:
-            force = motor_wheel_force_limit(omega_m, per_torque, kp[L.K_MAX_POWER],
-                                            kp[L.K_MAX_TORQUE], kp[L.K_MAX_SPEED], eta_t, False)
             eta_e = interp_uniform(omega_m, kp[L.K_EFF_W0], kp[L.K_EFF_DW], self.kers.efficiency)
         else:
-            w_fly = flywheel_speed(energy, kp[L.K_FLY_INERTIA])
-            ok = cvt_can_transfer(w_fly, omega_m, kp[L.K_CVT_RMIN], kp[L.K_CVT_RMAX])
-            force = kp[L.K_MAX_POWER] / eta_t / v if (ok and v > 0.0) else 0.0
             eta_e = 1.0
-        rule = kp[L.R_POWER] / eta_t if kp[L.R_POWER_AT_MOTOR] == 1.0 else kp[L.R_POWER]
+        rule = rule_power_at_wheels(kp, eta_t, False)
         return force, rule, eta_t * eta_e
 
     def store_loss(self, energy: float, terminal_power: float, dt: float) -> float:
