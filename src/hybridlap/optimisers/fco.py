@@ -81,6 +81,9 @@ class FCOProblem:
         if self.bucket not in ("auto", "released", "store"):
             raise input_error(ConfigError, "FCO", "bucket", self.bucket,
                               "must be auto, released or store")
+        if self.charge_sustaining and self.bucket == "released":
+            raise input_error(ConfigError, "FCO", "bucket", self.bucket,
+                              "charge sustaining needs the store state (bucket='store' or 'auto')")
         self.layout = load_kers(self.kers) if isinstance(self.kers, str) else self.kers
         self.rule_set = load_rules(self.rules) if isinstance(self.rules, str) else self.rules
         self.car_k = kers_car(self.car, self.layout)
@@ -91,20 +94,38 @@ class FCOProblem:
             raise input_error(ConfigError, "FCO", "energy_step", self.energy_step,
                               f"gives {nb:.0f} state levels; use a larger step")
 
-    def _bucket_store(self) -> bool:
-        """``auto``: the released energy (the paper's state) when the store holds the
-        lap's release with margin, the store energy otherwise or when the store
-        must be charge-sustaining."""
-        if self.bucket != "auto":
-            return self.bucket == "store"
-        if self.charge_sustaining:
-            return True
+    def _release_can_bind(self) -> bool:
+        """Whether the lap's release limit can bind: the store's usable energy plus
+        everything the braking zones could harvest would let KERS release more."""
         kp = self.kers_arrays.kp
-        available = self.kers_arrays.initial_energy - kp[L.K_E_MIN]
-        eta = float(np.min(self.segments["eta"][self.segments["kind"] == KIND_TRACTION],
-                           initial=1.0))
-        release_store = kp[L.R_RELEASE] if kp[L.R_RELEASE_AT_STORE] == 1.0 else kp[L.R_RELEASE] / eta
-        return not release_store <= available
+        limit = kp[L.R_RELEASE]
+        if not np.isfinite(limit):
+            return False
+        s = self.segments
+        braking = s["kind"] == KIND_BRAKING
+        harvest = float(np.sum(s["f_max"][braking] * s["eta"][braking])) * self.track.step
+        supply = self.kers_arrays.initial_energy - kp[L.K_E_MIN] + harvest
+        if kp[L.R_RELEASE_AT_STORE] == 1.0:
+            return supply >= limit
+        traction = s["kind"] == KIND_TRACTION
+        eta = float(np.max(s["eta"][traction], initial=1.0))
+        return supply * eta >= limit
+
+    def _bucket_store(self) -> bool:
+        """The DP's state: ``auto`` takes the store energy when charge sustaining is
+        asked for or when the release limit cannot bind, and the released energy
+        (the paper's state; the store is then not a state and only clamps the
+        rebuilt policy) otherwise."""
+        if self.bucket == "released":
+            return False
+        if self.bucket == "store":
+            return True
+        return self.charge_sustaining or not self._release_can_bind()
+
+    def _check_state(self) -> None:
+        if self._bucket_store() and self._release_can_bind():
+            log.info("FCO: the release limit may bind; the store state checks it on the "
+                     "rebuilt policy only")
 
     def _span(self) -> float:
         kp = self.kers_arrays.kp
@@ -167,6 +188,7 @@ class FCOProblem:
 
     def solve(self) -> "FCOResult":
         """Run the dynamic programme; see :mod:`hybridlap.optimisers.fco_kernel`."""
+        self._check_state()
         t0 = _time.perf_counter()
         s, b, a, k = self.segments, self.base, self.arrays, self.kers_arrays
         n = self.track.n_segments

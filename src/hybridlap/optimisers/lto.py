@@ -278,14 +278,16 @@ _WORKER: dict = {}
 
 
 def _worker_init(problem_state: tuple) -> None:
+    _WORKER.clear()
     _WORKER["state"] = problem_state
 
 
 def _evaluate_batch(batch: list[tuple[int, ...]]) -> list[tuple[tuple[int, ...], float]]:
     arrays, track, base, k, request, budget_zone, steps, lap_energy = _WORKER["state"]
-    if "scratch" not in _WORKER:
+    if _WORKER.get("track") is not track:
         _WORKER["scratch"] = kers_lap_scratch(track.n_segments)
         _WORKER["road"] = road_factors_of(track)
+        _WORKER["track"] = track
     work, road = _WORKER["scratch"], _WORKER["road"]
     a = arrays
     out = []

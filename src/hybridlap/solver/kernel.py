@@ -825,7 +825,8 @@ def forward_pass(ds, road, p, cla_tab, cda_tab, torque_tab, ebrake_tab, total_ra
             ftrac = favail + extra_force[i]
             if kers and request[i] > 0.0 and not (
                     smart and traction_force(ftrac, fy, nb, fz, p, gains[g], resist) < ftrac):
-                # (smart: no deployment where the engine alone already saturates the tyres)
+                # (smart: no deployment where the engine alone already saturates the tyres;
+                # an upshift's torque cut inside the segment is not taken into account)
                 fk, omega_m, eta_t = kers_machine(v, g, w, p, kp, total_ratios, energy, True)
                 if kp[L.K_POSITION] == 0.0:
                     fk *= share                    # E1 torque is interrupted by shifts
@@ -896,10 +897,17 @@ def forward_pass(ds, road, p, cla_tab, cda_tab, torque_tab, ebrake_tab, total_ra
                     t_after = two_ds * (1.0 - frac) / (v_up + vn)
                     cut = p[L.SHIFT_TIME] / t_after if t_after > p[L.SHIFT_TIME] else 1.0
                     fe_used = fx - extra_force[i] - kforce
+                    removed = 0.0
                     if fe_used > 0.0:
                         removed = fe_used * (1.0 - frac) * cut
-                        fx -= removed
                         favail -= removed
+                    if kers and kforce > 0.0 and kp[L.K_POSITION] == 0.0:
+                        # E1 turns with the engine: the shift interrupts its torque too
+                        removed_k = kforce * (1.0 - frac) * cut
+                        kforce -= removed_k
+                        removed += removed_k
+                    if removed > 0.0:
+                        fx -= removed
                         v2 = v * v + two_ds * (fx - resist) / meq
                         vn = math.sqrt(v2) if v2 > MIN_SPEED * MIN_SPEED else MIN_SPEED
                     g_next = g + 1
