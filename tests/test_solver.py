@@ -140,8 +140,9 @@ def test_flying_lap_on_a_circle_does_not_shift_at_the_line(car, tmp_path):
 # =========================================================================== 2. straight line
 
 def test_standing_start_matches_solve_ivp(car, tmp_path):
-    """Times to 100, 400 and 1000 m from rest agree with an event-driven ODE."""
-    track = hl.load_track(write_drag_strip(tmp_path), step=0.5)
+    """Times to 100, 400 and 1000 m from rest agree with an event-driven ODE, at the
+    default 1 m segments."""
+    track = hl.load_track(write_drag_strip(tmp_path), step=1.0)
     lap = hl.simulate_lap(car, track, standing_start=True)
     first_km = track.distance[:-1] < 1000.0 + track.step
     assert np.all(lap.arrays.mode[first_km] != -1), "the car brakes within the first 1000 m"
@@ -174,7 +175,7 @@ def test_braking_run_matches_solve_ivp(car, tmp_path):
                                       [1.3 * x for x in car.engine.full_load_torque_nm]})
     v1, v2 = 300.0 / 3.6, 100.0 / 3.6
     x_ref, t_ref = Reference(strong).braking_run(v1, v2)
-    track = hl.load_track(write_drag_strip(tmp_path), step=0.1)
+    track = hl.load_track(write_drag_strip(tmp_path), step=1.0)
     lap = hl.simulate_lap(strong, track)
     v, d, t, mode = braking_section(track, lap, 2500.0)
     assert v[0] > v1 and v[-1] < v2
