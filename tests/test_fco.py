@@ -116,7 +116,7 @@ def exact_case(bucket_store: bool):
 
     No I²R loss, η = 0.5 both ways and integer forces and energies, so that
     every state and every clipping by the store or the release limit is
-    exact in floating point; the grid then has 4 levels (0, 1, 2, 3 ΔE).
+    exact in floating point; the grid then has 5 levels (0 … 4 ΔE), as the issue asks.
     """
     p, tab, kp, tpf = kernel_car()
     step, ds = 5000.0, 5.0
@@ -124,16 +124,16 @@ def exact_case(bucket_store: bool):
     eta = np.full(KINDS.size, 0.5)
     f_max = np.zeros(KINDS.size)
     if bucket_store:
-        # store window 3 ΔE; a traction decision draws 0, 1 or 2 ΔE (f_max ds / η = 2 or 4 ΔE),
+        # store window 4 ΔE; a traction decision draws 0, 1 or 2 ΔE (f_max ds / η = 2 or 4 ΔE),
         # a braking segment puts back ΔE if there is room
-        kp = with_kp(kp, K_RESISTANCE=0.0, K_E_MIN=e_max - 3 * step, R_RELEASE=1e9,
+        kp = with_kp(kp, K_RESISTANCE=0.0, K_E_MIN=e_max - 4 * step, R_RELEASE=1e9,
                      R_RELEASE_AT_STORE=0.0, R_RECOVERY=math.inf)
         f_max[TRACTION] = [1000.0, 2000.0, 1000.0, 1000.0, 2000.0, 1000.0]
         f_max[KINDS == KIND_BRAKING] = 2000.0
         energy0 = kp[L.K_E_MIN] + 2 * step
     else:
-        # release limit 3 ΔE at the wheels; a decision releases 0, 1 or 2 ΔE (f_max ds = 2 or 4 ΔE)
-        kp = with_kp(kp, K_RESISTANCE=0.0, K_E_MIN=e_max - 20 * step, R_RELEASE=3 * step,
+        # release limit 4 ΔE at the wheels; a decision releases 0, 1 or 2 ΔE (f_max ds = 2 or 4 ΔE)
+        kp = with_kp(kp, K_RESISTANCE=0.0, K_E_MIN=e_max - 20 * step, R_RELEASE=4 * step,
                      R_RELEASE_AT_STORE=0.0, R_RECOVERY=math.inf)
         f_max[TRACTION] = [2000.0, 4000.0, 2000.0, 2000.0, 4000.0, 2000.0]
         f_max[KINDS == KIND_BRAKING] = 2000.0
@@ -241,8 +241,8 @@ def test_dp_equals_exhaustive_enumeration_when_decisions_move_whole_steps(bucket
     bit) and the rebuilt policy burns the least fuel of all (added forwards, bit for bit)."""
     case = exact_case(bucket_store)
     value0, fuel, levels, force = run_dp(case, sustain)
-    # the grid runs from the start state's residue (0) to the top of the range, 3 ΔE
-    assert levels == 4
+    # the grid runs from the start state's residue (0) to the top of the range, 4 ΔE: five levels
+    assert levels == 5
     policies = enumerate_all(case, sustain)
     fuels = feasible_fuels(policies)
     # the problem is not trivial: the limits bind, the policies differ and the best one is
