@@ -169,11 +169,7 @@ def grid_tolerance(result) -> float:
     return float(np.sum(np.max(np.maximum(times[:, :-1] - times[:, 1:], 0.0), axis=1)))
 
 
-UPSHIFT_GAP = ("open issue (LTO): the exact method's zone runs skip a segment where the engine alone saturates the rear tyres even when an upshift starts inside it, and its torque cut leaves room that KERS could fill (worth a few ms per lap)")
-
-
-@pytest.mark.parametrize("layout", ["hairpins", pytest.param(
-    "triangle", marks=pytest.mark.xfail(strict=True, reason=UPSHIFT_GAP))])
+@pytest.mark.parametrize("layout", ["hairpins", "triangle"])
 def test_exact_not_slower_than_every_on_off_deployment(car, tmp_path, layout):
     """Exhaustive search over per-segment on/off deployment at maximum power.
 
@@ -185,13 +181,12 @@ def test_exact_not_slower_than_every_on_off_deployment(car, tmp_path, layout):
     release is spent. The exact method (100 J grid) must be at least as fast
     as the best of them, within :func:`grid_tolerance`.
 
-    ``triangle`` (the line cuts a traction zone, so the exact method's
-    coupled-zone iteration is used) fails: its best plan deploys only on the
-    first segment after the line, which holds an upshift while
-    the engine alone saturates the rear tyres. There the E2 machine, on the
-    gearbox output, fills the upshift's torque gap and saves time, but the
-    exact method's ``K_SMART`` deployment never deploys where the engine
-    saturates the tyres, so it finds no gain at all on this track.
+    On ``triangle`` the line cuts a traction zone, and the best on/off plan
+    deploys only on the first segment after the line, which holds an upshift
+    while the engine alone saturates the rear tyres: there the E2 machine, on
+    the gearbox output, fills the upshift's torque gap. The exact method's
+    tyre-aware deployment fills such gaps too (and only them in a saturated
+    segment), so it must find at least that gain.
     """
     pieces = {"hairpins": HAIRPINS, "triangle": TRIANGLE}[layout]
     track = hl.load_track(write_track(tmp_path, layout, pieces), step=40.0)
@@ -223,7 +218,6 @@ def test_exact_not_slower_than_every_on_off_deployment(car, tmp_path, layout):
         f"no KERS {p.base.lap_time:.6f} s; tolerance {tol:.2e} s")
 
 
-@pytest.mark.xfail(strict=True, reason=UPSHIFT_GAP)
 def test_exact_not_beaten_by_moving_energy_into_an_upshift(problem):
     """Hybridlap Park at 2 m: the exact plan, plus deployment in one segment where
     the lap without KERS upshifts, paid for by the zone with the most energy.
@@ -232,10 +226,10 @@ def test_exact_not_beaten_by_moving_energy_into_an_upshift(problem):
     energy moved is rounded up to whole 100 J grid units, so every zone's
     energy stays on the exact method's grid: the exact optimum must not be
     slower than any of them by more than the 1 µs to which the method itself
-    checks its curves against the lap. The simulator finds several that are
-    faster: the segments of the 1st-to-2nd upshifts after the slow corners,
-    where E2 fills the shift's torque gap while the engine alone saturates
-    the rear tyres, the place the exact method's ``K_SMART`` rule excludes.
+    checks its curves against the lap. The candidates are the segments of the
+    1st-to-2nd upshifts after the slow corners, where E2 fills the shift's
+    torque gap while the engine alone saturates the rear tyres; the exact
+    method's tyre-aware deployment fills those gaps itself.
     """
     p = problem("hybridlap-park", 2.0, resolution=100.0)
     exact = p.solve("exact")
@@ -328,8 +322,9 @@ def test_activate_from_the_first_point_where_energy_buys_time(car, tmp_path):
     start is slower than from the first segment at full throttle (engine
     force not limited by the tyres), and from there on the paper's finding
     holds: every later start (2-320 m) is slower. The exact method's
-    ``smart`` deployment from the zone start gives the same lap as a plain
-    deployment from that first point.
+    ``smart`` deployment from the zone start is at least as fast as a plain
+    deployment from that first point (it also fills upshift torque cuts
+    inside saturated segments before it).
     """
     track = hl.load_track(write_track(tmp_path, "oval", OVAL), step=2.0)
     p = LTOProblem(car, track, workers=1)
@@ -354,7 +349,7 @@ def test_activate_from_the_first_point_where_energy_buys_time(car, tmp_path):
     at_zone_start = p.lap(half)[0].lap_time
     assert at_zone_start > at_first + 1e-3
     smart = p.lap(half, smart=True)[0].lap_time
-    assert smart == pytest.approx(at_first, abs=1e-9)
+    assert smart <= at_first + 1e-9
     later = {d * 2.0: from_offset(d) for d in (1, 2, 3, 4, 5, 8, 10, 15, 20, 40, 80, 160)}
     assert min(later.values()) >= at_first, (at_first, later)
     times = [later[d] for d in (20.0, 40.0, 80.0, 160.0, 320.0)]

@@ -15,7 +15,41 @@ Quick start::
 
 from __future__ import annotations
 
+import hashlib
 import logging
+import os
+import sys
+from pathlib import Path
+
+
+def _numba_cache_dir() -> None:
+    """Keep numba's on-disk cache of our kernels per version of their source.
+
+    numba checks a cached function against its own file only, not against
+    the functions it calls in other modules; after an edit or an upgrade a
+    stale kernel could load. The cache therefore goes to a folder named after
+    a hash of all of hybridlap's source, unless NUMBA_CACHE_DIR is set.
+    """
+    if "NUMBA_CACHE_DIR" in os.environ:
+        return
+    root = Path(__file__).resolve().parent
+    digest = hashlib.sha1()
+    for path in sorted(root.rglob("*.py")):
+        digest.update(path.relative_to(root).as_posix().encode())
+        digest.update(path.read_bytes())
+    base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
+    folder = base / "hybridlap" / f"numba-{digest.hexdigest()[:16]}"
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError:
+        return          # numba falls back to its default cache location
+    os.environ["NUMBA_CACHE_DIR"] = str(folder)
+    if "numba" in sys.modules:
+        from numba.core import config
+        config.reload_config()
+
+
+_numba_cache_dir()
 
 from .exceptions import (ConfigError, HybridlapError, HybridlapInputError, InfeasibleError,
                          TrackError, VehicleError)

@@ -784,6 +784,8 @@ def forward_pass(ds, road, p, cla_tab, cda_tab, torque_tab, ebrake_tab, total_ra
         gb = braking_gear(v, total_ratios, radius, down) if fresh else g
         v2_coast = v * v - two_ds * resist / meq_tab[gb]
         kforce = 0.0
+        gap_kers = 0.0
+        gap_cap = 0.0
         e_draw = 0.0
         shifted = False
         g_next = g
@@ -823,10 +825,13 @@ def forward_pass(ds, road, p, cla_tab, cda_tab, torque_tab, ebrake_tab, total_ra
                 share = 1.0 - timer / dt_est if timer < dt_est else 0.0
                 favail *= share
             ftrac = favail + extra_force[i]
-            if kers and request[i] > 0.0 and not (
-                    smart and traction_force(ftrac, fy, nb, fz, p, gains[g], resist) < ftrac):
-                # (smart: no deployment where the engine alone already saturates the tyres;
-                # an upshift's torque cut inside the segment is not taken into account)
+            saturated = kers and smart and request[i] > 0.0 and traction_force(
+                ftrac, fy, nb, fz, p, gains[g], resist) < ftrac
+            # (smart: no deployment where the engine alone already saturates the tyres,
+            # except to fill the torque cut of an upshift that starts inside the segment;
+            # E1 cannot, as the shift interrupts it too)
+            gap_only = saturated and timer <= 0.0 and g < ng - 1 and kp[L.K_POSITION] != 0.0
+            if kers and request[i] > 0.0 and (not saturated or gap_only):
                 fk, omega_m, eta_t = kers_machine(v, g, w, p, kp, total_ratios, energy, True)
                 if kp[L.K_POSITION] == 0.0:
                     fk *= share                    # E1 torque is interrupted by shifts
@@ -854,6 +859,7 @@ def forward_pass(ds, road, p, cla_tab, cda_tab, torque_tab, ebrake_tab, total_ra
                 if e_cap < 0.0:
                     e_cap = 0.0
                 fe_cap = e_cap / ds
+                fk_machine = fk
                 if fe_cap < fk:
                     fk = fe_cap
                 # power at the wheels over the segment, F (v + v_next) / 2 <= P: predict
@@ -881,6 +887,12 @@ def forward_pass(ds, road, p, cla_tab, cda_tab, torque_tab, ebrake_tab, total_ra
                             terminal = avail
                         fk = terminal * eta_all / ds if terminal > 0.0 else 0.0
                 kforce = fk if fk > 0.0 else 0.0
+                if saturated:
+                    # kept for an upshift's torque cut, if one comes: the machine's force
+                    # over the cut, within the energy left (as an average over the segment)
+                    gap_kers = fk_machine if fk_machine < fp else fp
+                    gap_cap = kforce
+                    kforce = 0.0
             fx = traction_force(ftrac + kforce, fy, nb, fz, p, gains[g], resist)
             if kforce > fx:
                 kforce = fx if fx > 0.0 else 0.0
@@ -906,6 +918,15 @@ def forward_pass(ds, road, p, cla_tab, cda_tab, torque_tab, ebrake_tab, total_ra
                         removed_k = kforce * (1.0 - frac) * cut
                         kforce -= removed_k
                         removed += removed_k
+                    if gap_kers > 0.0 and removed > 0.0:
+                        # KERS fills the cut, at most at its own force over the cut
+                        k_add = gap_kers * (1.0 - frac) * cut
+                        if k_add > removed:
+                            k_add = removed
+                        if k_add > gap_cap:
+                            k_add = gap_cap
+                        kforce = k_add
+                        removed -= k_add
                     if removed > 0.0:
                         fx -= removed
                         v2 = v * v + two_ds * (fx - resist) / meq
