@@ -735,3 +735,50 @@ def test_empty_store_releases_only_what_it_harvested(car, kers):
     # deployment never starts before something was harvested
     first_out = int(np.flatnonzero(f > 0)[0])
     assert np.any(f[:first_out] < 0)
+
+
+# --------------------------------------------------------------------------- efficiency maps
+
+def _map_layout(tmp_path, values):
+    """E2 with its constant motor efficiency replaced by a map against motor speed."""
+    text = (Path(hl.__file__).parent / "kers" / "presets" / "layouts" / "E2.toml").read_text()
+    motor_line = next(ln for ln in text.splitlines() if ln.startswith("efficiency = "))
+    text = text.replace(motor_line + "\n", "", 1).replace(
+        "[controller]", "[motor.efficiency_map]\nspeed_rpm = [0.0, 10000.0, 40000.0]\n"
+        f"efficiency = {values!r}\n\n[controller]")
+    path = tmp_path / "E2map.toml"
+    path.write_text(text)
+    return path
+
+
+def test_a_flat_efficiency_map_equals_the_constant(tmp_path):
+    """A map at the preset's constant 0.93 everywhere gives the same lap."""
+    car = hl.load_car("f1-2009")
+    track = hl.load_track("hybridlap-park", step=5.0)
+    const = hl.simulate_lap(car, track, kers="E2", initial_soc=0.5)
+    flat = hl.simulate_lap(car, track, kers=_map_layout(tmp_path, [0.93, 0.93, 0.93]),
+                           initial_soc=0.5)
+    assert flat.lap_time == const.lap_time
+    # equal but for the rounding of a linear interpolation between equal values
+    np.testing.assert_allclose(flat.kers.store_energy, const.kers.store_energy, rtol=1e-12)
+
+
+def test_an_efficiency_map_changes_the_store_not_the_wheels(tmp_path):
+    """A better machine at part speed stores more of the same harvest at the wheels."""
+    car = hl.load_car("f1-2009")
+    track = hl.load_track("hybridlap-park", step=5.0)
+    low = hl.simulate_lap(car, track, kers=_map_layout(tmp_path, [0.80, 0.85, 0.85]),
+                          initial_soc=0.5)
+    high = hl.simulate_lap(car, track, kers=_map_layout(tmp_path, [0.95, 0.97, 0.97]),
+                           initial_soc=0.5)
+    assert high.kers.store_energy[-1] > low.kers.store_energy[-1]
+
+
+def test_a_bad_efficiency_map_is_a_one_line_error(tmp_path):
+    path = _map_layout(tmp_path, [0.9, 0.9])
+    from hybridlap.kers import load_kers
+
+    with pytest.raises(hl.VehicleError) as err:
+        load_kers(path)
+    text = str(err.value)
+    assert "\n" not in text and "E2map.toml" in text and "efficiency" in text

@@ -23,7 +23,7 @@ import math
 from pathlib import Path
 from typing import Annotated, Literal, Union
 
-from pydantic import Field, model_validator
+from pydantic import Field, field_validator, model_validator
 
 from ..config import StrictModel, locate, preset_names, read_toml, validate
 from ..exceptions import VehicleError
@@ -66,15 +66,48 @@ class Rules(StrictModel):
     source: str = Field(default="", exclude=True)
 
 
+class EfficiencyMap(StrictModel):
+    """Motor-generator efficiency against motor speed (linear between points)."""
+
+    speed_rpm: list[float] = Field(min_length=2)
+    efficiency: list[float] = Field(min_length=2)
+
+    @field_validator("speed_rpm")
+    @classmethod
+    def _speed(cls, v: list[float]) -> list[float]:
+        if v[0] < 0 or any(b <= a for a, b in zip(v, v[1:])):
+            raise ValueError("speed_rpm must be >= 0 and strictly increasing")
+        return v
+
+    @field_validator("efficiency")
+    @classmethod
+    def _values(cls, v: list[float], info) -> list[float]:
+        if any(not 0.0 < x <= 1.0 for x in v):
+            raise ValueError("efficiency values must be in (0, 1]")
+        speed = info.data.get("speed_rpm")
+        if speed is not None and len(v) != len(speed):
+            raise ValueError(f"has {len(v)} values but speed_rpm has {len(speed)}")
+        return v
+
+
 class Motor(StrictModel):
+    """A motor-generator; ``efficiency`` is a constant or ``efficiency_map`` a map."""
+
     count: int = Field(ge=1, le=4)
     speed_ratio: float = Positive
     max_power_kw: float = Positive
     max_torque_nm: float = Positive
     max_speed_rpm: float = Positive
     rotor_inertia_kgm2: float = Field(ge=0.0)
-    efficiency: float = Efficiency
+    efficiency: float | None = Field(default=None, gt=0.0, le=1.0)
+    efficiency_map: EfficiencyMap | None = None
     transmission_efficiency: float = Efficiency
+
+    @model_validator(mode="after")
+    def _one_efficiency(self) -> "Motor":
+        if (self.efficiency is None) == (self.efficiency_map is None):
+            raise ValueError("give exactly one of efficiency and efficiency_map")
+        return self
 
 
 class Controller(StrictModel):

@@ -9,6 +9,7 @@ import numpy as np
 
 from ..solver import layout as L
 from ..vehicle.model import KMH, RPM, Car
+from ..vehicle.pack import grid_step
 from .model import ElectricLayout, FlywheelLayout, Rules
 
 CAP_DV = 1.0
@@ -80,9 +81,19 @@ def pack_kers(layout: ElectricLayout | FlywheelLayout, rules: Rules, car: Car,
         k[L.K_RESISTANCE] = st.internal_resistance_ohm
         e_hi = 0.5 * st.capacitance_f * st.voltage_max_v ** 2
         e_lo = 0.5 * st.capacitance_f * st.voltage_min_v ** 2
-        eff = np.full(2, m.efficiency * layout.controller.efficiency)
         k[L.K_EFF_W0] = 0.0
-        k[L.K_EFF_DW] = 1.0 / (k[L.K_MAX_SPEED] + 1.0)
+        if m.efficiency_map is None:
+            eff = np.full(2, m.efficiency * layout.controller.efficiency)
+            k[L.K_EFF_DW] = 1.0 / (k[L.K_MAX_SPEED] + 1.0)
+        else:
+            # motor efficiency map times the controller's, on a uniform grid with the
+            # map's breakpoints on it (held at its ends)
+            rpm = np.asarray(m.efficiency_map.speed_rpm, dtype=float)
+            step = grid_step(np.concatenate(([0.0], rpm)), 100.0)
+            grid = step * np.arange(int(np.ceil(max(rpm[-1], m.max_speed_rpm) / step)) + 2)
+            eff = np.interp(grid, rpm, np.asarray(m.efficiency_map.efficiency)) * \
+                layout.controller.efficiency
+            k[L.K_EFF_DW] = 1.0 / (step * RPM)
         soc0 = st.initial_soc
     else:
         f, c = layout.flywheel, layout.cvt
