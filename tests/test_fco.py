@@ -757,3 +757,15 @@ def test_bad_options_raise_one_line_config_errors(option, value):
     message = str(err.value)
     assert "\n" not in message
     assert option in message and re.search(re.escape(str(value)), message), message
+
+
+def test_fco_at_another_mass_keeps_that_masss_lap():
+    """With ``mass`` the FCO keeps the speed profile of the lap at that mass: its lap time
+    is the KERS car's lap without KERS at the same total mass."""
+    car = base_car()
+    tr = track("two-straights")
+    heavy = car.total_mass + 40.0
+    result = FCOProblem(car, tr, mass=heavy, energy_step=20e3, power_levels=5).solve()
+    lap = hl.simulate_lap(car, tr, kers="E2", mass=heavy)
+    assert result.lap_time == pytest.approx(lap.baseline.lap_time, rel=1e-12)
+    assert result.lap_time > FCOProblem(car, tr, energy_step=20e3, power_levels=5).solve().lap_time

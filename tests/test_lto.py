@@ -493,3 +493,14 @@ def test_serial_brute_force_on_a_second_track(problem):
     assert run.returncode == 0, (f"exit {run.returncode}; stdout {run.stdout!r}; "
                                  f"stderr ends {run.stderr[-300:]!r}")
     assert run.stdout.split("\n")[:2] == expected
+
+
+def test_lto_at_another_mass(car):
+    """A heavier car laps slower and KERS still helps it (the race's lap table needs this)."""
+    tr = hl.load_track("two-straights", step=5.0)
+    light = LTOProblem(car, tr, workers=1).solve("exact")
+    heavy = LTOProblem(car, tr, workers=1, mass=car.total_mass + 40.0).solve("exact")
+    assert heavy.lap_time_no_kers > light.lap_time_no_kers
+    assert heavy.lap_time < heavy.lap_time_no_kers
+    with pytest.raises(hl.ConfigError):
+        LTOProblem(car, tr, mass=-1.0)

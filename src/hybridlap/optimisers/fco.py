@@ -60,6 +60,9 @@ class FCOProblem:
         Require the store to end the lap at least as full as it started.
     initial_soc : float, optional
         Store state of charge at the start [0-1]; default the layout's.
+    mass : float, optional
+        Total vehicle mass without KERS [kg] (car, driver and fuel), as in
+        :func:`hybridlap.simulate_lap`; default the car file's.
     """
 
     car: Car
@@ -71,6 +74,7 @@ class FCOProblem:
     bucket: str = "auto"
     charge_sustaining: bool = False
     initial_soc: float | None = None
+    mass: float | None = None
 
     def __post_init__(self) -> None:
         if not (np.isfinite(self.energy_step) and self.energy_step > 0):
@@ -87,7 +91,12 @@ class FCOProblem:
         self.layout = load_kers(self.kers) if isinstance(self.kers, str) else self.kers
         self.rule_set = load_rules(self.rules) if isinstance(self.rules, str) else self.rules
         self.car_k = kers_car(self.car, self.layout)
-        self.arrays = packed(self.car_k)
+        if self.mass is not None and not (np.isfinite(self.mass) and self.mass > 0):
+            raise input_error(ConfigError, "FCO", "mass", self.mass, "must be > 0")
+        # the KERS replaces ballast first, so an explicit mass moves by what the car file does
+        mass_k = None if self.mass is None else (
+            self.mass + self.car_k.mass.car_with_driver_kg - self.car.mass.car_with_driver_kg)
+        self.arrays = packed(self.car_k, mass_k)
         self.kers_arrays = pack_kers(self.layout, self.rule_set, self.car_k, self.initial_soc)
         nb = self._span() / self.energy_step
         if nb > 20000:

@@ -99,6 +99,8 @@ class LTOProblem:
         Store state of charge at the start [0-1].
     workers : int, optional
         Processes for the brute force (default: the machine's cores).
+    mass : float, optional
+        Total vehicle mass without KERS [kg], as in :func:`hybridlap.simulate_lap`.
     """
 
     car: Car
@@ -110,6 +112,7 @@ class LTOProblem:
     resolution: float = 1e3
     initial_soc: float | None = None
     workers: int | None = None
+    mass: float | None = None
 
     def __post_init__(self) -> None:
         if int(self.zones) != self.zones or self.zones < 1:
@@ -123,7 +126,12 @@ class LTOProblem:
         self.layout = load_kers(self.kers) if isinstance(self.kers, str) else self.kers
         self.rule_set = load_rules(self.rules) if isinstance(self.rules, str) else self.rules
         self.car_k = kers_car(self.car, self.layout)
-        self.arrays = packed(self.car_k)
+        if self.mass is not None and not (np.isfinite(self.mass) and self.mass > 0):
+            raise input_error(ConfigError, "LTO", "mass", self.mass, "must be > 0")
+        # the KERS replaces ballast first, so an explicit mass moves by what the car file does
+        mass_k = None if self.mass is None else (
+            self.mass + self.car_k.mass.car_with_driver_kg - self.car.mass.car_with_driver_kg)
+        self.arrays = packed(self.car_k, mass_k)
         self.kers_arrays = pack_kers(self.layout, self.rule_set, self.car_k, self.initial_soc)
         self.smart_arrays = _with_smart(self.kers_arrays)
         self.base = run_kernel(self.arrays, self.track)
