@@ -126,12 +126,15 @@ def cornering_margin(v, road, i, p, cla_tab):
 
 
 @njit(cache=True, fastmath=FASTMATH)
-def _bisect_cornering(road, i, p, cla_tab, hi):
-    """Fallback: largest speed in [0, hi] with a non-negative cornering margin [m/s]."""
+def _bisect_steady_speed(road, i, p, cla_tab, cda_tab, hi):
+    """Fallback: largest speed in [0, hi] at which the car can hold the segment
+    steadily, both axles within their lateral grip and the rear able to drive
+    (:func:`cornering_margin`, :func:`drive_margin`) [m/s], by bisection."""
     lo = 0.0
     for _ in range(80):
         mid = 0.5 * (lo + hi)
-        if cornering_margin(mid, road, i, p, cla_tab) >= 0.0:
+        if (cornering_margin(mid, road, i, p, cla_tab) >= 0.0
+                and drive_margin(mid, road, i, p, cla_tab, cda_tab) >= 0.0):
             lo = mid
         else:
             hi = mid
@@ -297,9 +300,7 @@ def max_cornering_speed(road, i, p, cla_tab, cda_tab, guess=-1.0, memo=np.zeros(
         if v < 0.0:
             break
     if v < 0.0:
-        v = _bisect_cornering(road, i, p, cla_tab, bound)
-        if drive_margin(v, road, i, p, cla_tab, cda_tab) < 0.0:
-            v = _drive_limited_speed(v, road, i, p, cla_tab, cda_tab)
+        v = _bisect_steady_speed(road, i, p, cla_tab, cda_tab, bound)
     return v
 
 
@@ -321,24 +322,6 @@ def drive_margin(v, road, i, p, cla_tab, cda_tab):
     r = nr * nr - (fyr / muy) ** 2
     fx = mux * math.sqrt(r) if r > 0.0 else 0.0
     return fx - (fd + fr + fg)
-
-
-@njit(cache=True, fastmath=FASTMATH)
-def _drive_limited_speed(v_hi, road, i, p, cla_tab, cda_tab):
-    """Largest speed below ``v_hi`` with a non-negative drive margin [m/s] (bisection)."""
-    lo = 0.0
-    hi = v_hi
-    if drive_margin(lo, road, i, p, cla_tab, cda_tab) < 0.0:
-        return 0.0
-    for _ in range(60):
-        mid = 0.5 * (lo + hi)
-        if drive_margin(mid, road, i, p, cla_tab, cda_tab) >= 0.0:
-            lo = mid
-        else:
-            hi = mid
-        if hi - lo < 1e-9 * (1.0 + lo):
-            break
-    return lo
 
 
 @njit(cache=True, inline="always", fastmath=FASTMATH)
