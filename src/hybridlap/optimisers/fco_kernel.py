@@ -286,21 +286,6 @@ def _request(kind, f_max, j, levels):
     return f_max * j / (levels - 1)
 
 
-@njit(cache=True, inline="always")
-def _decision(p, fuel_tab, kp, ds, values, i, n, k, j, levels, dt, omega, engine_force,
-              torque_per_force, f_max, eta, omega_m, e, r, c, origin, energy_step, bucket_store,
-              terminal_sustain, energy0):
-    """Decision ``j`` on segment ``i`` from the exact state (e, r, c): the state it
-    leads to, its fuel and its fuel plus the interpolated V_{i+1} there."""
-    req = _request(k, f_max[i], j, levels)
-    used, e2, r2, c2 = step_state(kp, k, ds, dt[i], f_max[i], eta[i], omega_m[i], req, e, r, c)
-    cost = segment_fuel(p, fuel_tab, omega[i], engine_force[i], used if used > 0.0 else 0.0,
-                        torque_per_force[i], dt[i])
-    val = cost + _next_value(values, i, n, _state_of(kp, e2, r2, bucket_store), origin,
-                             energy_step, terminal_sustain, e2, energy0)
-    return used, e2, r2, c2, cost, val
-
-
 @njit(cache=True)
 def fco_dynamic_programme(p, fuel_tab, kp, ds, kind, dt, omega, engine_force, torque_per_force,
                           f_max, eta, omega_m, energy0, n_levels_power, energy_step, bucket_store,
@@ -373,11 +358,16 @@ def fco_dynamic_programme(p, fuel_tab, kp, ds, kind, dt, omega, engine_force, to
                 e, r = energy0, x
             best = INF
             for j in range(levels):
-                # on the released-energy grid the store is assumed not to bind
-                _, _, _, _, _, val = _decision(
-                    p, fuel_tab, kp, ds, values, i, n, k, j, levels, dt, omega, engine_force,
-                    torque_per_force, f_max, eta, omega_m, e, r, 0.0, origin, energy_step,
-                    bucket_store, sustain and bucket_store, energy0)
+                req = _request(k, f_max[i], j, levels)
+                used, e2, r2, c2 = step_state(kp, k, ds, dt[i], f_max[i], eta[i], omega_m[i],
+                                              req, e, r, 0.0)
+                if not bucket_store:
+                    e2 = energy0        # the store is assumed not to bind on this grid
+                cost = segment_fuel(p, fuel_tab, omega[i], engine_force[i],
+                                    used if used > 0.0 else 0.0, torque_per_force[i], dt[i])
+                val = cost + _next_value(values, i, n, _state_of(kp, e2, r2, bucket_store),
+                                         origin, energy_step, sustain and bucket_store, e2,
+                                         energy0)
                 evaluated += 1
                 if val < best:
                     best = val
@@ -395,10 +385,14 @@ def fco_dynamic_programme(p, fuel_tab, kp, ds, kind, dt, omega, engine_force, to
         best_state = (0.0, e, r, c)
         best_cost = 0.0
         for j in range(levels):
-            used, e2, r2, c2, cost, val = _decision(
-                p, fuel_tab, kp, ds, values, i, n, k, j, levels, dt, omega, engine_force,
-                torque_per_force, f_max, eta, omega_m, e, r, c, origin, energy_step,
-                bucket_store, sustain, energy0)
+            req = _request(k, f_max[i], j, levels)
+            used, e2, r2, c2 = step_state(kp, k, ds, dt[i], f_max[i], eta[i], omega_m[i], req,
+                                          e, r, c)
+            cost = segment_fuel(p, fuel_tab, omega[i], engine_force[i],
+                                used if used > 0.0 else 0.0, torque_per_force[i], dt[i])
+            e_look = e2 if bucket_store else energy0
+            val = cost + _next_value(values, i, n, _state_of(kp, e_look, r2, bucket_store),
+                                     origin, energy_step, sustain, e2, energy0)
             if val < best:
                 best = val
                 best_state = (used, e2, r2, c2)
