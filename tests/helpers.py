@@ -225,6 +225,28 @@ class Reference:
                 return g
         return 0
 
+    def segment_meq(self, speed: np.ndarray, gear: np.ndarray, braking: np.ndarray) -> np.ndarray:
+        """Equivalent mass per segment [kg]: that of its gear, except where the car
+        brakes through a downshift speed inside the segment. Braking at a constant
+        force, v² falls linearly with distance, so each braking gear's mass counts
+        with its share of the drop in v²."""
+        out = self.meq[gear].astype(float)
+        for i in np.flatnonzero(braking):
+            lo, hi = sorted((float(speed[i]), float(speed[i + 1])))
+            if hi * hi - lo * lo <= 0.0:
+                continue
+            g, acc, v2 = self.braking_gear(lo), 0.0, lo * lo
+            while True:
+                top = hi * hi
+                if g < self.tau.size - 1:
+                    top = min(top, (self.down * self.r / self.tau[g + 1]) ** 2)
+                acc += (top - v2) * self.meq[g]
+                if top >= hi * hi:
+                    break
+                v2, g = top, g + 1
+            out[i] = acc / (hi * hi - lo * lo)
+        return out
+
     def acceleration_times(self, distances: list[float], rtol: float = 1e-9) -> dict:
         """Standing-start times [s] to each of ``distances`` [m] by solve_ivp.
 

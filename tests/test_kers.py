@@ -293,14 +293,15 @@ def split_resistance(lap):
 @pytest.mark.parametrize("source", ["hybridlap-park", pytest.param("Catalunya",
                                                                    marks=needs_catalunya)])
 def test_energy_balance_over_a_lap(car, source):
-    """Per segment m_eq(g) (v_{i+1}² − v_i²)/2 = (F_x − R) ds (to 1e-9), and over the
+    """Per segment m_eq (v_{i+1}² − v_i²)/2 = (F_x − R) ds (to 1e-9; m_eq of the gear, or
+    the braking gears' mix through a downshift), and over the
     lap: engine work + KERS out − drag − rolling − gradient − braking − KERS in
     equals the change of kinetic energy (with m_eq per gear) within 0.1 %."""
     lap = hl.simulate_lap(car, track(source, 2.0), kers="E2", rules="fia-2009")
     a, k = lap.arrays, lap.kers
     ds = lap.track.step
     v = a.speed
-    meq = Reference(lap.car).meq[a.gear]
+    meq = Reference(lap.car).segment_meq(v, a.gear, a.mode == L.MODE_BRAKING)
     lhs = 0.5 * meq * (v[1:] ** 2 - v[:-1] ** 2)
     rhs = (a.force - a.resistance) * ds
     tol = REL * (np.abs(a.force) + np.abs(a.resistance)) * ds + 1e-12 * meq * v[1:] ** 2

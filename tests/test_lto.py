@@ -275,9 +275,12 @@ def test_e1_torque_is_interrupted_by_an_upshift(problem):
     p = problem("two-straights", 2.0, kers="E1")
     base = p.base
     n = p.track.n_segments
+    # (saturated on both sides of the shift: the segment splits at the shift point,
+    # and in the higher gear after the cut the tyres may have room again)
+    saturated = base.force < base.engine_force_available
     saturated_upshift = np.flatnonzero((base.gear[1:] > base.gear[:-1])
                                        & (base.mode[:-1] == L.MODE_TRACTION)
-                                       & (base.force[:-1] < base.engine_force_available[:-1]))
+                                       & saturated[:-1] & saturated[1:])
     assert saturated_upshift.size
     gains = []
     for s in saturated_upshift:

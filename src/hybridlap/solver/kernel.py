@@ -543,6 +543,57 @@ def cornering_limits(road, p, cla_tab, cda_tab, out_segment_limit, out_node_cap)
     out_node_cap[n] = out_node_cap[0]
 
 
+@njit(cache=True, inline="always", fastmath=FASTMATH)
+def _braking_v2(v, force, ds, total_ratios, meq_tab, radius, down):
+    """Squared speed [m²/s²] at the start of a braking segment of length ``ds`` [m]
+    that ends at ``v`` [m/s] under a total retarding ``force`` [N].
+
+    At constant force v² is linear in distance; the driver shifts down where
+    the engine reaches the downshift speed, so the segment is split at each
+    gear's boundary speed and each part uses its gear's equivalent mass. The
+    envelope then moves smoothly as a shift point crosses a segment boundary.
+    """
+    g = braking_gear(v, total_ratios, radius, down)
+    lo = v * v
+    left = ds
+    ng = total_ratios.shape[0]
+    while True:
+        v2 = lo + 2.0 * left * force / meq_tab[g]
+        if g == ng - 1 or force <= 0.0:
+            return v2
+        b = down * radius / total_ratios[g + 1]       # gear g + 1 holds above this speed
+        if v2 <= b * b:
+            return v2
+        left -= (b * b - lo) * meq_tab[g] / (2.0 * force)
+        lo = b * b
+        g += 1
+
+
+@njit(cache=True, inline="always", fastmath=FASTMATH)
+def _braking_meq(v_lo, v_hi, total_ratios, meq_tab, radius, down):
+    """Equivalent mass [kg] of a braking segment from ``v_hi`` down to ``v_lo``
+    [m/s]: each braking gear's mass weighted by its share of the drop in v²
+    (as :func:`_braking_v2` integrates it)."""
+    g = braking_gear(v_lo, total_ratios, radius, down)
+    span = v_hi * v_hi - v_lo * v_lo
+    if span <= 0.0:
+        return meq_tab[g]
+    ng = total_ratios.shape[0]
+    lo = v_lo * v_lo
+    acc = 0.0
+    while True:
+        top = v_hi * v_hi
+        if g < ng - 1:
+            b = down * radius / total_ratios[g + 1]
+            if b * b < top:
+                top = b * b
+        acc += (top - lo) * meq_tab[g]
+        if top >= v_hi * v_hi:
+            return acc / span
+        lo = top
+        g += 1
+
+
 @njit(cache=True, fastmath=FASTMATH)
 def braking_envelope(ds, road, p, cla_tab, cda_tab, total_ratios, meq_tab, node_cap, out_vb,
                      out_eval):
@@ -560,7 +611,6 @@ def braking_envelope(ds, road, p, cla_tab, cda_tab, total_ratios, meq_tab, node_
     out_vb[k] = vb_next
     radius = p[L.WHEEL_RADIUS]
     down = p[L.DOWNSHIFT_SPEED]
-    two_ds_inv_meq = 2.0 * ds / meq_tab
     dv_prev = 0.0
     for step in range(1, n + 1):
         i = k - step          # segment i runs from node i to node i+1
@@ -570,11 +620,10 @@ def braking_envelope(ds, road, p, cla_tab, cda_tab, total_ratios, meq_tab, node_
         # forces at the segment's mid speed, extrapolated from the last step
         # (second order where the braking is smooth, plain explicit after a cap)
         ve = v + 0.5 * dv_prev
-        g = braking_gear(ve, total_ratios, radius, down)
         fy, nb, fz, fd, fr, fg = _forces(ve, road, i, p, cla_tab, cda_tab)
         fb = braking_force_limit(fy, nb, fz, p)
         out_eval[i] = ve
-        v2 = v * v + (fb + fd + fr + fg) * two_ds_inv_meq[g]
+        v2 = _braking_v2(v, fb + fd + fr + fg, ds, total_ratios, meq_tab, radius, down)
         vi = math.sqrt(v2) if v2 > MIN_SPEED * MIN_SPEED else MIN_SPEED
         if vi > node_cap[i]:
             vi = node_cap[i]
@@ -680,6 +729,21 @@ def engine_brake_force(v, g, p, ebrake_tab, total_ratios):
     return torque * total_ratios[g] / (radius * p[L.EFFICIENCY])
 
 
+@njit(cache=True, fastmath=FASTMATH, inline="always")
+def _full_load_force(v, ve, g, p, total_ratios, torque_tab):
+    """Full-load tractive force in gear ``g`` [N] over a segment entered at ``v``
+    and evaluated at ``ve`` [m/s]; zero when the rev limiter cuts at ``v``."""
+    radius = p[L.WHEEL_RADIUS]
+    rev = p[L.REV_LIMIT]
+    w = clutch_engine_speed(v, total_ratios[g], radius, p[L.LAUNCH_SPEED], g == 0)
+    if w >= rev:
+        return 0.0
+    we = clutch_engine_speed(ve, total_ratios[g], radius, p[L.LAUNCH_SPEED], g == 0)
+    return tractive_force(full_load_torque(we if we < rev else rev, p[L.ENGINE_W0],
+                                           p[L.ENGINE_DW], torque_tab),
+                          total_ratios[g], p[L.EFFICIENCY], radius)
+
+
 @njit(cache=True, fastmath=FASTMATH)
 def forward_pass(ds, road, p, cla_tab, cda_tab, torque_tab, ebrake_tab, total_ratios, meq_tab,
                  extra_force, vb, vb_eval, v_start, join_clamped, i_start, stop_after,
@@ -693,6 +757,10 @@ def forward_pass(ds, road, p, cla_tab, cda_tab, torque_tab, ebrake_tab, total_ra
     a zone start or after a shift, and, on braking segments, at the speed the
     reverse braking lap used (``vb_eval``), so that braking there is exactly at
     the friction limit; ``out_eval`` records that speed per segment [m/s].
+    A traction zone starts in the gear with the largest full-load force,
+    picked afresh on every segment on the envelope; an upshift while driving
+    (in a segment or at such a pick) cuts the torque for the shift time, which
+    costs time only where it lets the car fall below the envelope.
 
     Runs from node ``i_start`` at ``v_start`` [m/s] to the end of the lap or,
     when ``stop_after`` ≥ 0, to the first node at or after it that sits on the
@@ -748,6 +816,7 @@ def forward_pass(ds, road, p, cla_tab, cda_tab, torque_tab, ebrake_tab, total_ra
         out_store[i_start] = energy
     smart = kp[L.K_SMART] == 1.0
     fresh = True
+    driving = False
     g = 0
     timer = 0.0
     check_join = join_clamped.shape[0] == n + 1 and not kers
@@ -773,6 +842,7 @@ def forward_pass(ds, road, p, cla_tab, cda_tab, torque_tab, ebrake_tab, total_ra
         shifted = False
         g_next = g
         timer_next = 0.0
+        p_seg = math.inf
         if fresh and v2_coast >= vcap * vcap:
             g = gb
             meq = meq_tab[g]
@@ -786,38 +856,40 @@ def forward_pass(ds, road, p, cla_tab, cda_tab, torque_tab, ebrake_tab, total_ra
                 fy, nb, fz, fd, fr, fg = _forces(ve, road, i, p, cla_tab, cda_tab)
                 resist = fd + fr + fg
                 g = braking_gear(ve, total_ratios, radius, down)
-                meq = meq_tab[g]
+                meq = _braking_meq(vcap, v, total_ratios, meq_tab, radius, down)
                 fx = meq * (vcap * vcap - v * v) / two_ds + resist
             out_clamped[i + 1] = 1
         else:
             if fresh:
-                g = best_gear(v, total_ratios, radius, rev, up, launch, eta, w0, dw, torque_tab)
-                timer = 0.0
+                # on the envelope the gear is picked afresh (the paper's best gear of
+                # each traction zone); an upshift while driving still cuts the torque,
+                # which costs time only where the cut car falls below the envelope
+                g_best = best_gear(v, total_ratios, radius, rev, up, launch, eta, w0, dw,
+                                   torque_tab)
+                if not driving:
+                    timer = 0.0
+                elif g_best > g and timer <= 0.0:
+                    timer = p[L.SHIFT_TIME]
+                g = g_best
             meq = meq_tab[g]
             w = clutch_engine_speed(v, total_ratios[g], radius, launch, g == 0)
-            if w >= rev:
-                favail = 0.0     # the limiter cuts at the segment's entry speed
-            else:
-                we = clutch_engine_speed(ve, total_ratios[g], radius, launch, g == 0)
-                favail = tractive_force(full_load_torque(we if we < rev else rev, w0, dw,
-                                                         torque_tab),
-                                        total_ratios[g], eta, radius)
+            favail = _full_load_force(v, ve, g, p, total_ratios, torque_tab)
             share = 1.0
             if timer > 0.0:
+                # the rest of a shift's torque cut from the last segment: the engine's
+                # share of the force is removed below, after the tyres' limit, over the
+                # part of the segment the cut lasts (as in the segment where it began)
                 dt_est = ds / v
                 share = 1.0 - timer / dt_est if timer < dt_est else 0.0
-                favail *= share
             ftrac = favail + extra_force[i]
             saturated = kers and smart and request[i] > 0.0 and traction_force(
                 ftrac, fy, nb, fz, p, gains[g], resist) < ftrac
             # (smart: no deployment where the engine alone already saturates the tyres,
-            # except to fill the torque cut of an upshift that starts inside the segment;
-            # E1 cannot, as the shift interrupts it too)
-            gap_only = saturated and timer <= 0.0 and g < ng - 1 and kp[L.K_POSITION] != 0.0
+            # except to fill the torque cut of an upshift; E1 cannot, as the shift
+            # interrupts it too)
+            gap_only = saturated and (timer > 0.0 or g < ng - 1) and kp[L.K_POSITION] != 0.0
             if kers and request[i] > 0.0 and (not saturated or gap_only):
                 fk, omega_m, eta_t = kers_machine(v, g, w, p, kp, total_ratios, energy, True)
-                if kp[L.K_POSITION] == 0.0:
-                    fk *= share                    # E1 torque is interrupted by shifts
                 eta_all = eta_t * _electrical_efficiency(kp, eff_tab, omega_m)
                 p_w = rule_power_at_wheels(kp, eta_t, True)
                 p_cap = interp_uniform(v, kp[L.R_CAP_V0], kp[L.R_CAP_DV], cap_tab)
@@ -825,6 +897,7 @@ def forward_pass(ds, road, p, cla_tab, cda_tab, torque_tab, ebrake_tab, total_ra
                     p_w = p_cap
                 if request[i] < p_w:
                     p_w = request[i]
+                p_seg = p_w
                 # energy caps for this segment, as wheel work F ds [J]
                 e_cap = (energy - e_min) * eta_all
                 rem = kp[L.R_RELEASE] - released
@@ -883,39 +956,87 @@ def forward_pass(ds, road, p, cla_tab, cda_tab, torque_tab, ebrake_tab, total_ra
             vn = math.sqrt(v2) if v2 > MIN_SPEED * MIN_SPEED else MIN_SPEED
             mode = L.MODE_TRACTION
             shifted = False
-            if timer <= 0.0 and g < ng - 1 and vn < vcap:
+            if share < 1.0:
+                fe_used = fx - extra_force[i] - kforce
+                removed = fe_used * (1.0 - share) if fe_used > 0.0 else 0.0
+                favail -= removed
+                if kers and kforce > 0.0 and kp[L.K_POSITION] == 0.0:
+                    removed_k = kforce * (1.0 - share)     # E1 torque is interrupted too
+                    kforce -= removed_k
+                    removed += removed_k
+                if gap_kers > 0.0 and removed > 0.0:
+                    k_add = gap_kers * (1.0 - share)
+                    if k_add > removed:
+                        k_add = removed
+                    if k_add > gap_cap:
+                        k_add = gap_cap
+                    kforce = k_add
+                    removed -= k_add
+                if removed > 0.0:
+                    fx -= removed
+                    v2 = v * v + two_ds * (fx - resist) / meq
+                    vn = math.sqrt(v2) if v2 > MIN_SPEED * MIN_SPEED else MIN_SPEED
+            if timer <= 0.0 and g < ng - 1:
                 # upshift at the point of the segment where the engine reaches the
-                # upshift speed: the torque is cut from there for the shift time
+                # upshift speed: the segment splits there. Up to it the car drives in
+                # gear g; from it, in gear g + 1 with the torque cut for the shift time
+                # t_s, treated as a cut carried into the next segment is (the cut's share
+                # of the rest of the segment from its entry speed), so the result does not
+                # jump when the shift point crosses a segment boundary
                 v_up = up * radius / total_ratios[g]
                 if v < v_up <= vn:
                     frac = (v_up * v_up - v * v) / (vn * vn - v * v)
-                    t_after = two_ds * (1.0 - frac) / (v_up + vn)
-                    cut = p[L.SHIFT_TIME] / t_after if t_after > p[L.SHIFT_TIME] else 1.0
-                    fe_used = fx - extra_force[i] - kforce
-                    removed = 0.0
-                    if fe_used > 0.0:
-                        removed = fe_used * (1.0 - frac) * cut
-                        favail -= removed
-                    if kers and kforce > 0.0 and kp[L.K_POSITION] == 0.0:
+                    d2 = ds * (1.0 - frac)
+                    t2 = d2 / v_up
+                    cut = p[L.SHIFT_TIME] / t2 if t2 > p[L.SHIFT_TIME] else 1.0
+                    # (the second part keeps the segment's loads and resistance, evaluated
+                    # at ``ve``; the engine's force is taken at the shift point)
+                    fav2 = _full_load_force(v_up, v_up, g + 1, p, total_ratios, torque_tab)
+                    k2 = kforce
+                    fx2 = traction_force(fav2 + extra_force[i] + k2, fy, nb, fz, p,
+                                         gains[g + 1], resist)
+                    if k2 > fx2:
+                        k2 = fx2 if fx2 > 0.0 else 0.0
+                    fe2 = fx2 - extra_force[i] - k2
+                    removed = fe2 * cut if fe2 > 0.0 else 0.0
+                    fav2 -= removed
+                    if kers and k2 > 0.0 and kp[L.K_POSITION] == 0.0:
                         # E1 turns with the engine: the shift interrupts its torque too
-                        removed_k = kforce * (1.0 - frac) * cut
-                        kforce -= removed_k
+                        removed_k = k2 * cut
+                        k2 -= removed_k
                         removed += removed_k
                     if gap_kers > 0.0 and removed > 0.0:
                         # KERS fills the cut, at most at its own force over the cut
-                        k_add = gap_kers * (1.0 - frac) * cut
+                        k_add = gap_kers * cut
                         if k_add > removed:
                             k_add = removed
                         if k_add > gap_cap:
                             k_add = gap_cap
-                        kforce = k_add
+                        k2 = k_add
                         removed -= k_add
-                    if removed > 0.0:
-                        fx -= removed
-                        v2 = v * v + two_ds * (fx - resist) / meq
+                    fx2 -= removed
+                    v2 = v_up * v_up + 2.0 * d2 * (fx2 - resist) / meq_tab[g + 1]
+                    vn = math.sqrt(v2) if v2 > MIN_SPEED * MIN_SPEED else MIN_SPEED
+                    k_mean = frac * kforce + (1.0 - frac) * k2
+                    if k_mean > 0.0 and k_mean * (v + vn) > 2.0 * p_seg and frac < 1.0:
+                        # the higher gear's lighter driveline sped the car past the speed
+                        # the KERS power was sized for: less KERS after the shift point
+                        cut_k = (k_mean - 2.0 * p_seg / (v + vn)) / (1.0 - frac)
+                        if cut_k > k2:
+                            cut_k = k2
+                        k2 -= cut_k
+                        fx2 -= cut_k
+                        v2 = v_up * v_up + 2.0 * d2 * (fx2 - resist) / meq_tab[g + 1]
                         vn = math.sqrt(v2) if v2 > MIN_SPEED * MIN_SPEED else MIN_SPEED
+                    # the segment's record: distance-weighted means of the two parts, and
+                    # the tyre force that gives its speed change in gear g (as recorded)
+                    kforce = frac * kforce + (1.0 - frac) * k2
+                    favail = frac * favail + (1.0 - frac) * fav2
+                    fx = meq * (vn * vn - v * v) / two_ds + resist
+                    if fx - extra_force[i] - kforce > favail:
+                        favail = fx - extra_force[i] - kforce
                     g_next = g + 1
-                    timer_next = p[L.SHIFT_TIME] - t_after if t_after < p[L.SHIFT_TIME] else 0.0
+                    timer_next = p[L.SHIFT_TIME] - t2 if t2 < p[L.SHIFT_TIME] else 0.0
                     shifted = True
             if vn >= vcap:
                 vn = vcap
@@ -925,7 +1046,7 @@ def forward_pass(ds, road, p, cla_tab, cda_tab, torque_tab, ebrake_tab, total_ra
                     fy, nb, fz, fd, fr, fg = _forces(ve, road, i, p, cla_tab, cda_tab)
                     resist = fd + fr + fg
                     g = braking_gear(ve, total_ratios, radius, down)
-                    meq = meq_tab[g]
+                    meq = _braking_meq(vn, v, total_ratios, meq_tab, radius, down)
                     fx = meq * (vn * vn - v * v) / two_ds + resist
                     mode = L.MODE_BRAKING
                     kforce = 0.0
@@ -1026,16 +1147,17 @@ def forward_pass(ds, road, p, cla_tab, cda_tab, torque_tab, ebrake_tab, total_ra
         out_favail[i] = favail
         out_resist[i] = resist
         out_mode[i] = mode
-        if not fresh and shifted:
+        driving = mode == L.MODE_TRACTION
+        if shifted:
             out_gear[i] = g
             g = g_next
             timer = timer_next
-        elif not fresh:
+        else:
             if timer > 0.0:
                 timer -= dt
                 if timer < 0.0:
                     timer = 0.0
-            if timer <= 0.0:
+            if timer <= 0.0 and not fresh:
                 wn = vn * total_ratios[g] / radius
                 if wn >= up and g < ng - 1:
                     g += 1
@@ -1068,7 +1190,7 @@ def no_kers():
 
 @njit(cache=True, fastmath=FASTMATH)
 def simulate_lap_kernel(ds, road, p, cla_tab, cda_tab, torque_tab, ebrake_tab, total_ratios,
-                        meq_tab, extra_force, standing_start, kp,
+                        meq_tab, extra_force, node_cap_extra, start_speed, start_node, kp,
                         out_v, out_gear, out_fx, out_favail, out_resist, out_mode,
                         out_segment_limit, out_vb, out_vb_eval, out_eval, work_clamped):
     """Run the four passes of a lap without KERS and fill the merged lap.
@@ -1089,8 +1211,13 @@ def simulate_lap_kernel(ds, road, p, cla_tab, cda_tab, torque_tab, ebrake_tab, t
         Overall ratio [-] and equivalent mass [kg] per gear.
     extra_force : ndarray, shape (N,)
         Extra traction force per segment [N], zeros for none.
-    standing_start : bool
-        Return the standing lap instead of the flying lap.
+    node_cap_extra : ndarray, shape (N+1,) or (0,)
+        Extra node speed caps [m/s] (a pit lane's limit, a stop), on top of
+        the cornering limits; empty for none.
+    start_speed : float
+        < 0: the flying lap. >= 0: one pass from this speed [m/s] at node
+        ``start_node`` to the end of the lap (0 at node 0: the standing lap);
+        nodes before ``start_node`` are left as they are.
     kp : tuple
         KERS parameters with ``K_ON = 0`` (see :func:`no_kers`).
     out_* : ndarray
@@ -1110,32 +1237,40 @@ def simulate_lap_kernel(ds, road, p, cla_tab, cda_tab, torque_tab, ebrake_tab, t
     n = road.shape[1]
     node_cap = np.empty(n + 1)
     cornering_limits(road, p, cla_tab, cda_tab, out_segment_limit, node_cap)
+    if node_cap_extra.shape[0] == n + 1:
+        for j in range(n + 1):
+            if node_cap_extra[j] < node_cap[j]:
+                node_cap[j] = node_cap_extra[j]
     braking_envelope(ds, road, p, cla_tab, cda_tab, total_ratios, meq_tab, node_cap, out_vb,
                      out_vb_eval)
     _, eff, cap, req, bz, bud, state = no_kers()
     empty = np.empty(0)
     no_join = np.empty(0, dtype=np.int8)
     stand = work_clamped[0]
+    first = start_node if start_speed >= 0.0 else 0
+    v_first = start_speed if start_speed > 0.0 else 0.0
     forward_pass(ds, road, p, cla_tab, cda_tab, torque_tab, ebrake_tab, total_ratios, meq_tab,
-                 extra_force, out_vb, out_vb_eval, 0.0, no_join, 0, -1, kp, eff, cap, req, bz, bud,
-                 state, out_v, out_gear, out_fx, out_favail, out_resist, out_mode, stand,
-                 out_eval, empty, empty, empty, empty, empty, empty)
-    if standing_start:
+                 extra_force, out_vb, out_vb_eval, v_first, no_join, first, -1, kp, eff, cap, req, bz, bud, state, out_v, out_gear, out_fx,
+                 out_favail, out_resist, out_mode, stand, out_eval, empty, empty, empty, empty,
+                 empty, empty)
+    if start_speed >= 0.0:
         return 0
     fly = work_clamped[1]
     passes = 0
     for _ in range(200):
         v0 = out_v[n]
         passes += 1
-        forward_pass(ds, road, p, cla_tab, cda_tab, torque_tab, ebrake_tab, total_ratios,
-                     meq_tab, extra_force, out_vb, out_vb_eval, v0, stand, 0, -1, kp, eff, cap, req,
-                     bz,
-                     bud, state, out_v, out_gear, out_fx, out_favail, out_resist, out_mode, fly,
-                     out_eval, empty, empty, empty, empty, empty, empty)
+        stop = forward_pass(ds, road, p, cla_tab, cda_tab, torque_tab, ebrake_tab, total_ratios,
+                            meq_tab, extra_force, out_vb, out_vb_eval, v0, stand, 0,
+                            -1, kp, eff, cap, req, bz, bud, state, out_v, out_gear, out_fx,
+                            out_favail, out_resist, out_mode, fly, out_eval, empty, empty, empty,
+                            empty, empty, empty)
+        # the pass wrote its flags up to where it joined the last one; beyond that
+        # node the two laps are the same, so the last pass's flags stay
+        for j in range(stop + 1):
+            stand[j] = fly[j]
         if abs(out_v[n] - out_v[0]) <= 1e-9 * (1.0 + out_v[0]):
             break
-        for j in range(n + 1):
-            stand[j] = fly[j]
     return passes
 
 
@@ -1168,7 +1303,8 @@ def kers_lap_kernel(ds, road, p, cla_tab, cda_tab, torque_tab, ebrake_tab, total
         passes += 1
         state[:] = initial
         forward_pass(ds, road, p, cla_tab, cda_tab, torque_tab, ebrake_tab, total_ratios,
-                     meq_tab, extra_force, vb, vb_eval, v0, no_join, 0, -1, kp, eff_tab, cap_tab,
+                     meq_tab, extra_force, vb, vb_eval, v0, no_join, 0, -1, kp, eff_tab,
+                     cap_tab,
                      request, budget_zone, budget, state, out_v, out_gear, out_fx, out_favail,
                      out_resist, out_mode, work_clamped, out_eval, out_kers, out_store,
                      out_ebrake, out_front, out_rear, out_rear_cap)

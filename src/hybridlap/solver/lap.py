@@ -14,6 +14,7 @@ import pandas as pd
 from ..exceptions import ConfigError, input_error
 from ..track import Track
 from ..vehicle import Car, CarArrays, pack_car
+from ..vehicle.pack import with_mass
 from . import layout as L
 from ..kers.pack import NO_KERS, KersArrays
 from ..kers.plan import DeploymentPlan, parse_plan, traction_zones
@@ -77,8 +78,10 @@ def road_factors_of(track: Track) -> np.ndarray:
 
 def packed(car: Car, mass: float | None = None) -> CarArrays:
     """The kernel arrays of ``car`` at ``mass`` [kg], packed once per car object."""
-    return _memo(car, ("pack", None if mass is None else float(mass)),
-                 lambda: pack_car(car, mass))
+    base = _memo(car, ("pack", None), lambda: pack_car(car))
+    if mass is None:
+        return base
+    return _memo(car, ("pack", float(mass)), lambda: with_mass(base, car, float(mass)))
 
 
 def kers_car(car: Car, layout) -> Car:
@@ -127,12 +130,28 @@ def kers_car(car: Car, layout) -> Car:
 
 
 def run_kernel(arrays: CarArrays, track: Track, standing_start: bool = False,
-               extra_force: np.ndarray | None = None) -> LapArrays:
-    """Run the lap kernel (no KERS) on packed car arrays; no validation (fast path)."""
+               extra_force: np.ndarray | None = None, start_speed: float | None = None,
+               start_node: int = 0, node_cap: np.ndarray | None = None) -> LapArrays:
+    """Run the lap kernel (no KERS) on packed car arrays; no validation (fast path).
+
+    ``start_speed`` [m/s] at ``start_node`` runs one pass from there instead of
+    the flying lap (``standing_start`` is 0 at node 0); the nodes before it
+    hold the start speed and no force. ``node_cap`` (N+1) adds node speed caps
+    [m/s], for example a pit lane's limit.
+    """
     n = track.n_segments
     if extra_force is None:
         extra_force = np.zeros(n)
+    if standing_start:
+        start_speed, start_node = 0.0, 0
+    speed = -1.0 if start_speed is None else float(start_speed)
+    caps = np.empty(0) if node_cap is None else np.asarray(node_cap, dtype=float)
     o = _lap_arrays(n)
+    if start_node > 0:
+        o["v"][:start_node + 1] = speed
+        for key in ("gear", "fx", "favail", "resist", "eval"):
+            o[key][:start_node] = 0
+        o["mode"][:start_node] = L.MODE_COAST
     vlim = np.empty(n)
     vb = np.empty(n + 1)
     vbe = np.empty(n)
@@ -141,7 +160,8 @@ def run_kernel(arrays: CarArrays, track: Track, standing_start: bool = False,
     p = arrays.params
     passes = simulate_lap_kernel(track.step, road, p, arrays.lift_area, arrays.drag_area,
                                  arrays.torque, arrays.braking_torque, arrays.total_ratios,
-                                 arrays.equivalent_mass, extra_force, standing_start, NO_KERS,
+                                 arrays.equivalent_mass, extra_force, caps, speed,
+                                 int(start_node), NO_KERS,
                                  o["v"], o["gear"], o["fx"], o["favail"], o["resist"], o["mode"],
                                  vlim, vb, vbe, o["eval"], work)
     return _channels(arrays, track, road, p, o, extra_force, vlim, vb, vbe, passes)

@@ -122,6 +122,17 @@ def equivalent_masses(car: Car, mass: float | None = None, extra_engine_inertia:
                 + (j.engine_kgm2 + extra_engine_inertia) * tot ** 2) / r ** 2
 
 
+def with_mass(arrays: CarArrays, car: Car, mass: float) -> CarArrays:
+    """``arrays`` of ``car`` at another total ``mass`` [kg]: only the mass and the
+    equivalent masses change, so this is much cheaper than :func:`pack_car`."""
+    p = arrays.p.copy()
+    p[L.MASS] = float(mass)
+    return CarArrays(p=p, lift_area=arrays.lift_area, drag_area=arrays.drag_area,
+                     torque=arrays.torque, braking_torque=arrays.braking_torque,
+                     fuel_flow=arrays.fuel_flow, total_ratios=arrays.total_ratios,
+                     equivalent_mass=equivalent_masses(car, float(mass)))
+
+
 def pack_car(car: Car, mass: float | None = None) -> CarArrays:
     """Build the kernel arrays of ``car``; ``mass`` [kg] overrides the total mass."""
     p = np.zeros(L.N_PARAMS)
