@@ -1512,6 +1512,230 @@ def _print_lto(result, sm: dict, zones, comparison, plots: bool) -> None:
     console.print(f"wrote {files}{', lto.png' if plots else ''} to {sm['output_dir']}")
 
 
+# ..................................................................... race
+
+DEFAULT_RACE_OUT = Path("hybridlap-out") / "race"
+RACE_STRATEGIES = ("none", "fco", "lto", "all")
+RACE_METHODS = ("brute-force", "exact")
+RACE_FILES = ("race_laps.csv", "strategies.csv", "best_by_stops.csv", "lap_table.csv",
+              "summary.json", "race_laps.png", "fig18_one_stop.png", "fig19_two_stop.png",
+              "fig20_race_fuel.png", "fig21_22_kers_strategies.png", "kers_strategies.csv")
+
+
+def _race_arguments(parser: argparse.ArgumentParser) -> None:
+    _kers_group_arguments(parser)
+    group = parser.add_argument_group("race")
+    group.add_argument("--strategy", default="none", metavar="S",
+                       help="KERS use on every lap: none, fco (least fuel), lto (fastest "
+                            "lap) or all (the three, compared; Figs. 21-22) (default none)")
+    group.add_argument("--laps", type=int, default=None, metavar="N",
+                       help="race laps (default: the least whole number over 305 km)")
+    group.add_argument("--stops", type=int, default=None, metavar="K",
+                       help="most stops to search: brute force 1..K (default 2), exact "
+                            "0..K (default and at most 4)")
+    group.add_argument("--method", default="exact", metavar="M",
+                       help="brute-force (the paper's PSO: every 1- and 2-stop strategy "
+                            "raced) or exact (dynamic programming over stints; default)")
+    group.add_argument("--settings", default=None, metavar="FILE",
+                       help="race settings TOML (keys of hybridlap.race.RaceSettings: "
+                            "tank_kg, min_fuel_kg, refuel_rate_l_s, fuel_density_kg_l, "
+                            "tyre_change_s, stop_allowance_s, pit_speed_kmh, pit_model, "
+                            "[[compounds]], two_compounds)")
+    group.add_argument("--tank", type=float, default=None, metavar="KG",
+                       help="fuel tank capacity [kg] (default the car's)")
+    group.add_argument("--min-fuel", type=float, default=None, metavar="KG",
+                       help="fuel that must be left at every lap's end [kg] (default 1)")
+    group.add_argument("--pit-speed", type=float, default=None, metavar="KMH",
+                       help="pit-lane speed limit [km/h] (default the track's, 100)")
+    group.add_argument("--pit-model", default=None, metavar="M",
+                       help="pit-stop lap: exact (simulated; default) or approximate (the "
+                            "paper's closed form)")
+    add_output_arguments(parser, DEFAULT_RACE_OUT)
+
+
+def race_settings_from(args: argparse.Namespace):
+    """The validated race settings from ``--settings`` and the command-line options."""
+    from .config import read_toml
+    from .race.settings import race_settings
+
+    values: dict = {}
+    source = "race options"
+    if args.settings is not None:
+        path = Path(args.settings)
+        if not path.is_file():
+            raise input_error(ConfigError, "option --settings", "settings", str(path),
+                              "no such file")
+        values = read_toml(path, str(path), ConfigError)
+        source = str(path)
+    for option, key in (("laps", "laps"), ("tank", "tank_kg"), ("min_fuel", "min_fuel_kg"),
+                        ("pit_speed", "pit_speed_kmh"), ("pit_model", "pit_model")):
+        value = getattr(args, option)
+        if value is not None:
+            values[key] = value
+            source = "race options" if args.settings is None else source
+    return race_settings(values, source)
+
+
+def solve_race(car, track, strategy: str, layout, rules, settings, method: str, stops):
+    """Build the race problem and solve it, with progress bars on a terminal."""
+    from .optimisers.pso import RaceProblem
+
+    with _progress_eta(f"race, {strategy}") as progress:
+        task = progress.add_task("tables", total=None)
+
+        def tables(label: str, count: int) -> None:
+            progress.update(task, description=f"{strategy}: {label} table", completed=count)
+
+        problem = RaceProblem(car, track, strategy, layout, rules, settings, progress=tables)
+
+        def report(done: int, total: int) -> None:
+            progress.update(task, description=f"{strategy}: brute force", completed=done,
+                            total=total)
+
+        return problem.solve(method, stops, progress=report if method == "brute-force"
+                             else None)
+
+
+def race_stops(args: argparse.Namespace, method: str) -> tuple[int, ...]:
+    from .optimisers.pso import MAX_STOPS
+
+    if args.stops is None:
+        return (1, 2) if method == "brute-force" else tuple(range(MAX_STOPS + 1))
+    top = MAX_STOPS if method == "exact" else 10
+    k = integer_option(args.stops, "stops", 0 if method == "exact" else 1)
+    if k > top:
+        raise input_error(ConfigError, "option --stops", "stops", k,
+                          f"must be at most {top} for --method {method}")
+    return tuple(range(0 if method == "exact" else 1, k + 1))
+
+
+def _race_frame(table):
+    out = table.copy()
+    for col in ("stop_laps", "fuel_loads_kg", "compounds"):
+        if col in out:
+            out[col] = [" ".join(f"{x:.3f}" if isinstance(x, float) else str(x) for x in v)
+                        for v in out[col]]
+    return out
+
+
+@subcommand("race", "the whole race and the pit stop optimiser (PSO): stops, fuel loads, "
+            "race time and fuel", _race_arguments)
+def cmd_race(args: argparse.Namespace) -> int:
+    """Race simulation and pit stop optimisation (SAE 2008-01-2964, Figs. 17-22).
+
+    Builds the lap tables against fuel for the KERS strategy (none, FCO or
+    LTO), the standing start and the pit-stop lap, then searches the
+    strategies: --method brute-force races every 1- and 2-stop strategy (the
+    paper's PSO); --method exact finds the best for 0-4 stops by dynamic
+    programming. Every stint carries just the fuel it burns. --strategy all
+    does the three KERS strategies and compares them (Figs. 21-22).
+
+    Writes into --out: race_laps.csv (the best strategy lap by lap),
+    strategies.csv (every strategy evaluated), best_by_stops.csv,
+    lap_table.csv (the flying lap table), summary.json and the plots
+    race_laps.png and, for the brute force, fig18_one_stop.png,
+    fig19_two_stop.png and fig20_race_fuel.png; with --strategy all also
+    kers_strategies.csv and fig21_22_kers_strategies.png.
+    """
+    target = Path(args.out)
+    _check_output_target(target)
+    strategy = choice_option(args.strategy, "strategy", RACE_STRATEGIES)
+    method = choice_option(args.method, "method", RACE_METHODS)
+    if args.pit_model is not None:
+        choice_option(args.pit_model, "pit-model", ("exact", "approximate"))
+    stops = race_stops(args, method)
+    settings = race_settings_from(args)
+    layout, rules = load_kers_options(args)
+    car, track = load_car_and_track(args)
+    t0 = time.perf_counter()
+    names = ("none", "fco", "lto") if strategy == "all" else (strategy,)
+    results = {name: solve_race(car, track, name, layout, rules, settings, method, stops)
+               for name in names}
+    wall = time.perf_counter() - t0
+    main = results[names[-1] if strategy == "all" else strategy]
+    summary = dict(main.summary())
+    summary["wall_time_s"] = round(wall, 3)
+    comparison = None
+    if strategy == "all":
+        import pandas as pd
+
+        ref = results["none"]
+        comparison = pd.DataFrame([{
+            "strategy": n, "stops": r.best.stops, "stop_laps": r.best.stop_laps,
+            "fuel_loads_kg": r.best.fuel_loads_kg, "race_time_s": r.race_time,
+            "race_fuel_kg": r.race_fuel, "race_time_vs_none_s": r.race_time - ref.race_time,
+            "race_fuel_vs_none_kg": r.race_fuel - ref.race_fuel} for n, r in results.items()])
+        summary["strategies"] = {n: r.summary() for n, r in results.items()}
+    summary["output_dir"] = str(target.absolute())
+    plots = not args.no_plots
+    with staged_output(target, owned=RACE_FILES) as folder:
+        main.laps.to_csv(folder / "race_laps.csv", index=False)
+        _race_frame(main.strategies).to_csv(folder / "strategies.csv", index=False)
+        _race_frame(main.by_stops).to_csv(folder / "best_by_stops.csv", index=False)
+        main.problem.model.tables.flying.frame().to_csv(folder / "lap_table.csv", index=False)
+        if comparison is not None:
+            _race_frame(comparison).to_csv(folder / "kers_strategies.csv", index=False)
+        write_json(folder / "summary.json", summary)
+        if plots:
+            from . import plotting
+
+            plotting.save(plotting.plot_race_laps(main), folder / "race_laps.png")
+            if method == "brute-force":
+                figs = plotting.plot_race_strategies(main)
+                names_png = [f for k, f in ((1, "fig18_one_stop.png"), (2, "fig19_two_stop.png"))
+                             if k in stops] + ["fig20_race_fuel.png"]
+                for fig, name in zip(figs, names_png):
+                    plotting.save(fig, folder / name)
+            if comparison is not None:
+                plotting.save(plotting.plot_race_comparison(results),
+                              folder / "fig21_22_kers_strategies.png")
+    if args.json:
+        emit_json(summary)
+    else:
+        _print_race(results, summary, comparison, plots)
+    return EXIT_OK
+
+
+def _print_race(results: dict, sm: dict, comparison, plots: bool) -> None:
+    console = _console(min_width=110)
+    for name, result in results.items():
+        table = result.by_stops.copy()
+        table["stop_laps"] = [", ".join(str(x) for x in v) or "-" for v in table["stop_laps"]]
+        table["fuel_loads_kg"] = [" / ".join(f"{x:.1f}" for x in v) or "-"
+                                  for v in table["fuel_loads_kg"]]
+        table["race_time"] = [format_lap_time(t) if np.isfinite(t) else "infeasible"
+                              for t in table["race_time_s"]]
+        table["gap_s"] = table["race_time_s"] - result.race_time
+        _print_frame(table, f"best strategies \u2014 {sm['car']} on {sm['track']}, "
+                            f"{result.problem.laps} laps, KERS strategy {name}, "
+                            f"{result.method}", [
+            ("stops", "stops", "{:.0f}"), ("stop_laps", "stop laps", "{}"),
+            ("fuel_loads_kg", "fuel loads\n[kg]", "{}"), ("race_time", "race time", "{}"),
+            ("gap_s", "gap\n[s]", "{:+.3f}"), ("race_fuel_kg", "race fuel\n[kg]", "{:.2f}")],
+            caption=f"{len(result.strategies):,} strategies in {result.runtime:.3f} s; lap "
+                    f"tables in {result.table_runtime:.2f} s")
+    main = results[list(results)[-1]]
+    laps = main.laps.copy()
+    laps["pit"] = ["pit" if p else "" for p in laps["pit"]]
+    _print_frame(laps, f"lap by lap \u2014 {main.best.describe()}", [
+        ("lap", "lap", "{:.0f}"), ("lap_time_s", "lap time\n[s]", "{:.3f}"),
+        ("mass_kg", "mass\n[kg]", "{:.1f}"), ("fuel_start_kg", "fuel\n[kg]", "{:.2f}"),
+        ("fuel_used_kg", "burnt\n[kg]", "{:.3f}"),
+        ("kers_released_kj", "KERS\n[kJ]", "{:.0f}"), ("pit", "pit", "{}")])
+    if comparison is not None:
+        _print_frame(comparison, "KERS strategies over the race (Figs. 21-22)", [
+            ("strategy", "strategy", "{}"), ("stops", "stops", "{:.0f}"),
+            ("race_time_s", "race time\n[s]", "{:.3f}"),
+            ("race_time_vs_none_s", "vs none\n[s]", "{:+.3f}"),
+            ("race_fuel_kg", "race fuel\n[kg]", "{:.2f}"),
+            ("race_fuel_vs_none_kg", "vs none\n[kg]", "{:+.3f}")])
+    chk = sm["pit_model_check"]
+    console.print(f"pit losses of the best strategy: exact {chk['exact_s']:.3f} s, paper's "
+                  f"approximation {chk['approximate_s']:.3f} s ({chk['difference_s']:+.3f} s)")
+    console.print(f"wrote race_laps.csv, strategies.csv, best_by_stops.csv, lap_table.csv, "
+                  f"summary.json{' and the plots' if plots else ''} to {sm['output_dir']}")
+
+
 # ..................................................................... studies
 
 STUDIES = ("activation", "power", "initial-speed", "gradient", "zones", "fco-grid")

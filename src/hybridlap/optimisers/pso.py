@@ -1,0 +1,351 @@
+"""Pit stop optimiser (PSO): the paper's brute force and an exact optimiser.
+
+SAE 2008-01-2964, "Pit stop optimizer". A :class:`RaceProblem` holds a car, a
+track, a KERS strategy (none, FCO or LTO) and the race settings; building it
+builds the lap tables (the paper's step 1, :class:`hybridlap.race.RaceModel`).
+:meth:`RaceProblem.solve` returns a :class:`RaceResult`:
+
+``brute-force``
+    The paper's method: every strategy with 1 and 2 stops (or the counts
+    asked for) at every pair of laps, each stint fuelled to end at the
+    minimum fuel, is raced lap by lap (:meth:`RaceModel.simulate`'s kernel)
+    and its race time and race fuel (RFC) recorded. With compounds, every
+    compound sequence too.
+``exact``
+    Dynamic programming over stints (:mod:`hybridlap.optimisers.pso_kernel`)
+    for 0 to 4 stops at once: the global best and the best for each number of
+    stops, with tyre compounds and the two-compound rule. It equals the brute
+    force wherever both run (tested).
+
+Fuel loads: every stint ends at the minimum fuel. More fuel on board is never
+faster (the lap tables increase with the load; tested), so extra fuel can only
+pay where a stop's stationary time is set by the tyre change and a later stop's
+by refuelling, and only for stints of a few laps: the extra kilograms cost
+about 0.03 s per lap each while they save 1/(ρ q) ≈ 0.11 s per kg at the later
+stop. Both methods search the just-enough loads.
+"""
+
+from __future__ import annotations
+
+import itertools
+import time as _time
+from dataclasses import dataclass, field
+
+import numpy as np
+import pandas as pd
+
+from ..exceptions import ConfigError, InfeasibleError, input_error
+from ..race.kernel import C_BURN, C_TIME
+from ..race.model import RaceModel, Strategy
+from ..race.pit import pit_in_loss, pit_out_loss
+from ..track import Track
+from ..vehicle import Car
+from .pso_kernel import stint_dp
+
+METHODS = ("brute-force", "exact")
+MAX_STOPS = 4
+
+
+@dataclass
+class RaceProblem:
+    """The race to optimise (see the module).
+
+    Parameters
+    ----------
+    car, track : Car, Track
+    strategy : {"none", "fco", "lto"}
+        KERS use on every flying lap.
+    kers, rules : str or model
+        KERS layout and rules.
+    settings : RaceSettings or dict, optional
+        Laps, tank, minimum fuel, pit stop and tyres
+        (:mod:`hybridlap.race.settings`).
+    progress : callable, optional
+        Called with (label, count) while the tables are built.
+    """
+
+    car: Car
+    track: Track
+    strategy: str = "none"
+    kers: object = "E2"
+    rules: object = "fia-2009"
+    settings: object = None
+    progress: object = field(default=None, repr=False)
+
+    def __post_init__(self) -> None:
+        t0 = _time.perf_counter()
+        self.model = RaceModel(self.car, self.track, self.strategy, self.kers, self.rules,
+                               self.settings, self.progress)
+        self.table_runtime = _time.perf_counter() - t0
+
+    @property
+    def laps(self) -> int:
+        return self.model.laps
+
+    # ------------------------------------------------------------------ pieces
+    def stint_arrays(self) -> dict:
+        """T1, T, P, P1 and D of :mod:`hybridlap.optimisers.pso_kernel` [s]."""
+        m = self.model
+        a = m.arrays
+        fly_x, fly_t = a[0], a[1]
+        n = m.laps
+        later, first = m.stint_fuels(), m.stint_fuels(first=True)
+        ok = np.isfinite(later) & (later <= m.tank + 1e-9)
+        t_lap = np.where(ok, np.interp(np.where(ok, later, 0.0), fly_x, fly_t), np.inf)
+        cum = np.concatenate(([0.0], np.cumsum(t_lap[1:])))
+        ok1 = np.isfinite(first) & (first <= m.tank + 1e-9)
+        f1 = np.where(ok1, first, 0.0)
+        t_first = np.full(n + 1, np.inf)
+        t_first[1:] = np.where(ok1[1:], np.interp(f1[1:], fly_x, fly_t)
+                               + np.interp(f1[1:], a[4], a[5]) + cum[:-1], np.inf)
+        t_later = np.where(ok, cum, np.inf)
+        t_later[0] = np.inf
+        loss_in = float(np.interp(later[1], a[7], a[8]))
+        loss_in_1 = float(np.interp(first[1], a[7], a[8])) if ok1[1] else np.inf
+        fill = np.where(ok, later, 0.0)
+        stat = np.array([m.stationary(max(f - m.min_fuel, 0.0)) for f in fill])
+        tail = stat + np.interp(fill, a[9], a[10])
+        p = np.where(ok, loss_in + tail, np.inf)
+        p1 = np.where(ok, loss_in_1 + tail, np.inf)
+        names = list(m.compounds)
+        tyre = np.zeros((max(len(names), 1), n + 1))
+        for j, name in enumerate(names):
+            c = m.compounds[name]
+            ages = np.arange(n)
+            tyre[j, 1:] = np.cumsum(c.loss(ages))
+            if c.max_laps is not None:
+                tyre[j, c.max_laps + 1:] = np.inf
+        return {"t_first": t_first, "t_later": t_later, "p_stop": p, "p_stop_after_one": p1,
+                "tyre": tyre, "compounds": names}
+
+    # ------------------------------------------------------------------ solve
+    def solve(self, method: str = "exact", stops=None, progress=None) -> "RaceResult":
+        """Optimise the strategy; ``stops`` is the stop counts to search
+        (default 1 and 2 for the brute force, 0 to 4 for the exact method)."""
+        if method not in METHODS:
+            raise input_error(ConfigError, "race", "method", method,
+                              f"must be one of {', '.join(METHODS)}")
+        if stops is None:
+            stops = (1, 2) if method == "brute-force" else tuple(range(MAX_STOPS + 1))
+        stops = tuple(sorted({int(s) for s in stops}))
+        if any(s < 0 or s >= self.laps for s in stops) or (method == "exact" and max(stops) > MAX_STOPS):
+            limit = MAX_STOPS if method == "exact" else self.laps - 1
+            raise input_error(ConfigError, "race", "stops", list(stops),
+                              f"must be within 0..{limit}")
+        t0 = _time.perf_counter()
+        if method == "brute-force":
+            table = self._brute_force(stops, progress)
+        else:
+            table = self._exact(stops)
+        runtime = _time.perf_counter() - t0
+        return RaceResult.from_table(self, method, stops, table, runtime)
+
+    def _sequences(self, k: int):
+        names = list(self.model.compounds)
+        if not names:
+            return [()]
+        seqs = itertools.product(names, repeat=k + 1)
+        if self.model.settings.two_compounds:
+            return [s for s in seqs if len(set(s)) >= 2]
+        return list(seqs)
+
+    def _brute_force(self, stops, progress) -> pd.DataFrame:
+        m = self.model
+        rows = []
+        total = sum(_comb(m.laps - 1, k) * len(self._sequences(k)) for k in stops)
+        done = 0
+        for k in stops:
+            seqs = self._sequences(k)
+            for laps in itertools.combinations(range(1, m.laps), k):
+                base = m.minimal_strategy(laps)
+                for seq in seqs:
+                    strategy = Strategy(base.stop_laps, base.fuel_loads_kg, seq)
+                    rows.append(self._evaluate(strategy))
+                    done += 1
+                if progress is not None and (done % 256 == 0 or done == total):
+                    progress(done, total)
+        return pd.DataFrame(rows)
+
+    def _evaluate(self, strategy: Strategy) -> dict:
+        m = self.model
+        row = {"stops": strategy.stops, "stop_laps": strategy.stop_laps,
+               "fuel_loads_kg": strategy.fuel_loads_kg, "compounds": strategy.compounds}
+        reason = ""
+        if not all(np.isfinite(strategy.fuel_loads_kg)) or strategy.fuel_loads_kg[0] > m.tank:
+            reason = "a stint's fuel does not fit in the tank"
+        else:
+            try:
+                m._check(strategy)
+                status, out = m.run(strategy)
+                if status != 0:
+                    reason = m.infeasible_reason(strategy, status, out)
+            except InfeasibleError as exc:
+                reason = str(exc)
+        if reason:
+            row.update(race_time_s=np.inf, race_fuel_kg=np.nan, feasible=False, reason=reason)
+        else:
+            row.update(race_time_s=float(out[:, C_TIME].sum()),
+                       race_fuel_kg=float(out[:, C_BURN].sum()),
+                       feasible=True, reason="")
+        return row
+
+    def _exact(self, stops) -> pd.DataFrame:
+        m = self.model
+        s = self.stint_arrays()
+        k_max = max(stops)
+        n_c = s["tyre"].shape[0]
+        value = np.empty((k_max + 1, m.laps + 1, 1 << n_c))
+        parent = np.empty((k_max + 1, m.laps + 1, 1 << n_c, 3), dtype=np.int64)
+        stint_dp(m.laps, k_max, s["t_first"], s["t_later"], s["tyre"], s["p_stop"],
+                 s["p_stop_after_one"], value, parent)
+        need = 2 if m.settings.two_compounds else 1
+        rows = []
+        for k in stops:
+            masks = [mm for mm in range(1 << n_c) if bin(mm).count("1") >= need]
+            best = min(masks, key=lambda mm: value[k, m.laps, mm])
+            if not np.isfinite(value[k, m.laps, best]):
+                rows.append({"stops": k, "stop_laps": (), "fuel_loads_kg": (), "compounds": (),
+                             "race_time_s": np.inf, "race_fuel_kg": np.nan, "feasible": False,
+                             "reason": f"no {k}-stop strategy fits the {m.tank:g} kg tank"})
+                continue
+            laps, seq = _walk_back(parent, k, m.laps, best)
+            names = s["compounds"]
+            strategy = m.minimal_strategy(laps, tuple(names[c] for c in seq) if names else ())
+            row = self._evaluate(strategy)
+            row["dp_race_time_s"] = float(value[k, m.laps, best])
+            rows.append(row)
+        return pd.DataFrame(rows)
+
+
+def _comb(n: int, k: int) -> int:
+    from math import comb
+    return comb(n, k)
+
+
+def _walk_back(parent, k, n, mask):
+    laps, seq = [], []
+    while True:
+        prev, prev_mask, c = parent[k, n, mask]
+        seq.append(int(c))
+        if k == 0:
+            break
+        laps.append(int(prev))
+        k, n, mask = k - 1, int(prev), int(prev_mask)
+    return tuple(sorted(laps)), tuple(reversed(seq))
+
+
+@dataclass
+class RaceResult:
+    """The best strategies found.
+
+    Attributes
+    ----------
+    best : Strategy
+        The fastest feasible strategy over the stop counts searched.
+    race_time, race_fuel : float
+        Its race time [s] and race fuel (RFC) [kg].
+    by_stops : DataFrame
+        The best strategy for each number of stops (infeasible counts marked).
+    strategies : DataFrame
+        Every strategy evaluated (brute force), or ``by_stops`` (exact).
+    laps : DataFrame
+        The best strategy lap by lap (:meth:`RaceModel.simulate`).
+    pit_model_check : dict
+        The best strategy's pit losses with the exact and the approximate
+        pit-lap model, and their difference [s].
+    runtime, table_runtime : float
+        Optimiser and lap-table times [s].
+    """
+
+    problem: RaceProblem
+    method: str
+    stops_searched: tuple
+    best: Strategy
+    race_time: float
+    race_fuel: float
+    by_stops: pd.DataFrame
+    strategies: pd.DataFrame
+    laps: pd.DataFrame
+    pit_model_check: dict
+    runtime: float
+    table_runtime: float
+
+    @classmethod
+    def from_table(cls, problem: RaceProblem, method: str, stops, table: pd.DataFrame,
+                   runtime: float) -> "RaceResult":
+        m = problem.model
+        feasible = table[table["feasible"]]
+        if feasible.empty:
+            reasons = "; ".join(sorted(set(table["reason"]))[:3])
+            raise InfeasibleError(f"race: no feasible strategy with {list(stops)} stops "
+                                  f"({reasons})")
+        rows = []
+        for k in stops:
+            part = table[table["stops"] == k]
+            ok = part[part["feasible"]]
+            if ok.empty:
+                first = part.iloc[0] if len(part) else None
+                rows.append({"stops": k, "stop_laps": (), "fuel_loads_kg": (), "compounds": (),
+                             "race_time_s": np.inf, "race_fuel_kg": np.nan, "feasible": False,
+                             "reason": "" if first is None else first["reason"]})
+            else:
+                rows.append(ok.loc[ok["race_time_s"].idxmin()].to_dict())
+        by_stops = pd.DataFrame(rows)
+        top = feasible.loc[feasible["race_time_s"].idxmin()]
+        best = Strategy(tuple(top["stop_laps"]), tuple(top["fuel_loads_kg"]),
+                        tuple(top["compounds"]))
+        laps = m.simulate(best)
+        summary = m.summary(laps)
+        return cls(problem, method, tuple(stops), best, summary["race_time_s"],
+                   summary["race_fuel_kg"], by_stops, table, laps, _pit_check(m, laps), runtime,
+                   problem.table_runtime)
+
+    def summary(self) -> dict:
+        p, m = self.problem, self.problem.model
+        best = {int(r.stops): ({"stop_laps": list(r.stop_laps),
+                                "fuel_loads_kg": [round(f, 3) for f in r.fuel_loads_kg],
+                                "race_time_s": round(float(r.race_time_s), 3),
+                                "race_fuel_kg": round(float(r.race_fuel_kg), 3)}
+                               if r.feasible else None)
+                for r in self.by_stops.itertuples()}
+        return {
+            "car": p.car.name, "track": p.track.name, "strategy": p.strategy,
+            "kers": None if p.strategy == "none" else str(getattr(p.kers, "name", p.kers)),
+            "method": self.method, "laps": m.laps, "stops": self.best.stops,
+            "stop_laps": list(self.best.stop_laps),
+            "fuel_loads_kg": [round(f, 3) for f in self.best.fuel_loads_kg],
+            "compounds": list(self.best.compounds),
+            "race_time_s": round(self.race_time, 3), "race_fuel_kg": round(self.race_fuel, 3),
+            "best_by_stops": {str(k): v for k, v in best.items()},
+            "strategies_evaluated": int(len(self.strategies)),
+            "pit_model_check": {k: round(v, 3) for k, v in self.pit_model_check.items()},
+            "runtime_s": round(self.runtime, 4), "table_runtime_s": round(self.table_runtime, 3),
+        }
+
+    def plot(self) -> list:
+        """The result's figures (see :mod:`hybridlap.plotting`)."""
+        from ..plotting import plot_race_laps, plot_race_strategies
+        figs = [plot_race_laps(self)]
+        if self.method == "brute-force":
+            figs.extend(plot_race_strategies(self))
+        return figs
+
+
+def _pit_check(model: RaceModel, laps: pd.DataFrame) -> dict:
+    """Pit losses of a raced strategy by both pit-lap models [s]."""
+    car, track, g = model.race_car, model.track, model.geometry
+    dry = car.mass.car_with_driver_kg
+    out = {"exact_s": 0.0, "approximate_s": 0.0}
+    stops = laps.index[laps["pit"]].tolist()
+    for i in stops:
+        m_in = dry + float(laps.at[i, "fuel_start_kg"])
+        m_out = dry + float(laps.at[i + 1, "fuel_start_kg"])
+        for method, key in (("exact", "exact_s"), ("approximate", "approximate_s")):
+            out[key] += (pit_in_loss(car, track, g, m_in, method)
+                         + pit_out_loss(car, track, g, m_out, method))
+    out["difference_s"] = out["approximate_s"] - out["exact_s"]
+    out["stops"] = float(len(stops))
+    return out
+
+
+__all__ = ["RaceProblem", "RaceResult", "METHODS", "MAX_STOPS"]
