@@ -247,6 +247,14 @@ def format_lap_time(seconds: float) -> str:
     return f"{minutes}:{millis / 1000.0:06.3f}"
 
 
+def format_race_time(seconds: float) -> str:
+    """A race duration as ``h:mm:ss.sss``."""
+    millis = int(round(float(seconds) * 1000.0))
+    hours, millis = divmod(millis, 3_600_000)
+    minutes, millis = divmod(millis, 60_000)
+    return f"{hours}:{minutes:02d}:{millis / 1000.0:06.3f}"
+
+
 def positive_option(value: float, option: str) -> float:
     """``value`` if it is a finite number > 0, else a ConfigError naming ``--option``."""
     if not (math.isfinite(value) and value > 0.0):
@@ -1703,15 +1711,18 @@ def _print_race(results: dict, sm: dict, comparison, plots: bool) -> None:
         table["stop_laps"] = [", ".join(str(x) for x in v) or "-" for v in table["stop_laps"]]
         table["fuel_loads_kg"] = [" / ".join(f"{x:.1f}" for x in v) or "-"
                                   for v in table["fuel_loads_kg"]]
-        table["race_time"] = [format_lap_time(t) if np.isfinite(t) else "infeasible"
+        table["race_time"] = [format_race_time(t) if np.isfinite(t) else "infeasible"
                               for t in table["race_time_s"]]
-        table["gap_s"] = table["race_time_s"] - result.race_time
+        table["gap"] = [f"{t - result.race_time:+.3f}" if np.isfinite(t) else "-"
+                        for t in table["race_time_s"]]
+        table["race_fuel"] = [f"{f:.2f}" if np.isfinite(f) else "-"
+                              for f in table["race_fuel_kg"]]
         _print_frame(table, f"best strategies \u2014 {sm['car']} on {sm['track']}, "
                             f"{result.problem.laps} laps, KERS strategy {name}, "
                             f"{result.method}", [
             ("stops", "stops", "{:.0f}"), ("stop_laps", "stop laps", "{}"),
             ("fuel_loads_kg", "fuel loads\n[kg]", "{}"), ("race_time", "race time", "{}"),
-            ("gap_s", "gap\n[s]", "{:+.3f}"), ("race_fuel_kg", "race fuel\n[kg]", "{:.2f}")],
+            ("gap", "gap\n[s]", "{}"), ("race_fuel", "race fuel\n[kg]", "{}")],
             caption=f"{len(result.strategies):,} strategies in {result.runtime:.3f} s; lap "
                     f"tables in {result.table_runtime:.2f} s")
     main = results[list(results)[-1]]

@@ -1446,8 +1446,9 @@ def plot_race_laps(result) -> Figure:
         ax_t.axvline(x + 0.5, color=BRAKING_COLOUR, linewidth=0.8, linestyle="--")
     ax_t.set_ylabel("Lap time [s]")
     ax_t.legend(loc="upper right", fontsize=8)
+    hours, rest = divmod(result.race_time, 3600.0)
     ax_t.set_title(_race_title(result, f"Race, {result.best.describe()}: "
-                                       f"{format_lap_time(result.race_time)}, "
+                                       f"{int(hours)}:{format_lap_time(rest).zfill(9)}, "
                                        f"{result.race_fuel:.1f} kg"), fontsize=10)
     ax_f.plot(lap, laps["fuel_start_kg"], color=KERS_COLOUR, marker=".", linewidth=1.2,
               label="fuel at the lap's start")

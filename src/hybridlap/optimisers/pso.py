@@ -27,6 +27,7 @@ stop. Both methods search the just-enough loads.
 
 from __future__ import annotations
 
+import copy
 import itertools
 import time as _time
 from dataclasses import dataclass, field
@@ -81,6 +82,12 @@ class RaceProblem:
     @property
     def laps(self) -> int:
         return self.model.laps
+
+    def with_laps(self, laps: int) -> "RaceProblem":
+        """This problem over ``laps`` laps, reusing its lap tables."""
+        other = copy.copy(self)
+        other.model = self.model.with_laps(laps)
+        return other
 
     # ------------------------------------------------------------------ pieces
     def stint_arrays(self) -> dict:

@@ -58,19 +58,25 @@ def fuel_before(after, first, fly_x, fly_f, st_x, st_f, tank):
 
 
 @njit(cache=True)
+def _flying_fuels(max_laps, end_fuel, fly_x, fly_f, st_x, st_f, tank, out):
+    out[0] = end_fuel
+    for r in range(1, max_laps + 1):
+        prev = out[r - 1]
+        out[r] = np.inf if prev > tank else fuel_before(prev, False, fly_x, fly_f, st_x, st_f,
+                                                         tank)
+
+
+@njit(cache=True)
 def stint_fuels(max_laps, end_fuel, first, fly_x, fly_f, st_x, st_f, tank, out):
     """``out[r]``: fuel [kg] at the start of a stint of ``r`` laps that ends at
     ``end_fuel`` [kg] (``inf`` once beyond the tank); ``first`` when its first
-    lap is the standing lap (then each ``out[r]`` is its own backward run)."""
-    out[0] = end_fuel
+    lap is the standing lap."""
     if not first:
-        for r in range(1, max_laps + 1):
-            prev = out[r - 1]
-            out[r] = np.inf if prev > tank else fuel_before(prev, False, fly_x, fly_f, st_x,
-                                                             st_f, tank)
+        _flying_fuels(max_laps, end_fuel, fly_x, fly_f, st_x, st_f, tank, out)
         return
     flying = np.empty(max_laps + 1)
-    stint_fuels(max_laps, end_fuel, False, fly_x, fly_f, st_x, st_f, tank, flying)
+    _flying_fuels(max_laps, end_fuel, fly_x, fly_f, st_x, st_f, tank, flying)
+    out[0] = end_fuel
     for r in range(1, max_laps + 1):
         prev = flying[r - 1]
         out[r] = np.inf if prev > tank else fuel_before(prev, True, fly_x, fly_f, st_x, st_f,

@@ -20,6 +20,7 @@ raises :class:`hybridlap.InfeasibleError` naming the lap otherwise.
 
 from __future__ import annotations
 
+import copy
 import math
 from dataclasses import dataclass
 
@@ -124,6 +125,16 @@ class RaceModel:
             self.race_car = kers_car(car, load_kers(kers) if isinstance(kers, str) else kers)
         self.compounds = {c.name: c for c in s.compounds}
         self.tables = self._build_tables(progress)
+
+    def with_laps(self, laps: int) -> "RaceModel":
+        """The same car, track, strategy and tables for a race of ``laps`` laps."""
+        if int(laps) != laps or laps < 1:
+            raise input_error(ConfigError, "race", "laps", laps, "must be an integer >= 1")
+        other = copy.copy(self)
+        other.laps = int(laps)
+        other.settings = self.settings.model_copy(update={"laps": int(laps)})
+        other._stints = None
+        return other
 
     # ------------------------------------------------------------------ tables
     def mass(self, fuel: float) -> float:
