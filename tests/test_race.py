@@ -224,6 +224,30 @@ def test_exact_optimiser_equals_the_brute_force(short_race):
     assert len(bf.strategies) == math.comb(11, 1) + math.comb(11, 2) + math.comb(11, 3)
 
 
+def test_carrying_fuel_pays_only_where_refuelling_is_slow(car, track):
+    """With the fuel each stint ends with as a choice (a reserve grid), the exact
+    optimiser can only improve on the just-enough strategies, its strategies race
+    to its own value, and with a slow rig (1 l/s) carrying fuel from the start
+    beats refuelling it."""
+    fast = RaceProblem(car, track, "none", settings={"laps": 12, "tank_kg": 9.0})
+    slow = RaceProblem(car, track, "none", settings={"laps": 12, "tank_kg": 9.0,
+                                                       "refuel_rate_l_s": 1.0})
+    for p in (fast, slow):
+        plain = p.solve("exact", stops=(1, 2)).by_stops.set_index("stops")
+        grid = p.solve("exact", stops=(1, 2), reserve_step=0.25,
+                       reserve_max=4.0).by_stops.set_index("stops")
+        for k in (1, 2):
+            assert grid.loc[k, "race_time_s"] <= plain.loc[k, "race_time_s"] + 1e-9
+            assert grid.loc[k, "dp_race_time_s"] == pytest.approx(grid.loc[k, "race_time_s"],
+                                                                  abs=1e-9)
+        if p is slow:
+            assert grid.loc[1, "race_time_s"] < plain.loc[1, "race_time_s"] - 0.1
+            carried = grid.loc[1, "fuel_loads_kg"]
+            assert carried[0] > plain.loc[1, "fuel_loads_kg"][0] + 0.2   # more at the start
+    with pytest.raises(hl.ConfigError):
+        fast.solve("exact", reserve_step=-1.0)
+
+
 def test_exact_optimiser_with_tyres_equals_the_brute_force(car, track):
     settings = {"laps": 12, "tank_kg": 20.0, "two_compounds": True, "compounds": [
         {"name": "soft", "offset_s": 0.0, "degradation_s_per_lap": 0.25, "max_laps": 8},

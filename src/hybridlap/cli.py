@@ -1544,6 +1544,10 @@ def _race_arguments(parser: argparse.ArgumentParser) -> None:
     group.add_argument("--method", default="exact", metavar="M",
                        help="brute-force (the paper's PSO: every 1- and 2-stop strategy "
                             "raced) or exact (dynamic programming over stints; default)")
+    group.add_argument("--reserve-step", type=float, default=None, metavar="KG",
+                       help="exact method: also choose the fuel each stint ends with, on "
+                            "this grid up to 10 kg above the minimum (default: every "
+                            "stint ends at the minimum, as in the brute force)")
     group.add_argument("--settings", default=None, metavar="FILE",
                        help="race settings TOML (keys of hybridlap.race.RaceSettings: "
                             "tank_kg, min_fuel_kg, refuel_rate_l_s, fuel_density_kg_l, "
@@ -1584,7 +1588,8 @@ def race_settings_from(args: argparse.Namespace):
     return race_settings(values, source)
 
 
-def solve_race(car, track, strategy: str, layout, rules, settings, method: str, stops):
+def solve_race(car, track, strategy: str, layout, rules, settings, method: str, stops,
+               reserve_step=None):
     """Build the race problem and solve it, with progress bars on a terminal."""
     from .optimisers.pso import RaceProblem
 
@@ -1601,7 +1606,7 @@ def solve_race(car, track, strategy: str, layout, rules, settings, method: str, 
                             total=total)
 
         return problem.solve(method, stops, progress=report if method == "brute-force"
-                             else None)
+                             else None, reserve_step=reserve_step)
 
 
 def race_stops(args: argparse.Namespace, method: str) -> tuple[int, ...]:
@@ -1657,8 +1662,14 @@ def cmd_race(args: argparse.Namespace) -> int:
     car, track = load_car_and_track(args)
     t0 = time.perf_counter()
     names = ("none", "fco", "lto") if strategy == "all" else (strategy,)
-    results = {name: solve_race(car, track, name, layout, rules, settings, method, stops)
-               for name in names}
+    reserve = None
+    if args.reserve_step is not None:
+        reserve = positive_option(args.reserve_step, "reserve-step")
+        if method != "exact":
+            raise input_error(ConfigError, "option --reserve-step", "reserve_step", reserve,
+                              "needs --method exact")
+    results = {name: solve_race(car, track, name, layout, rules, settings, method, stops,
+                                reserve) for name in names}
     wall = time.perf_counter() - t0
     main = results[names[-1] if strategy == "all" else strategy]
     summary = dict(main.summary())

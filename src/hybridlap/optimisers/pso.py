@@ -90,45 +90,62 @@ class RaceProblem:
         return other
 
     # ------------------------------------------------------------------ pieces
-    def stint_arrays(self) -> dict:
-        """T1, T, P, P1 and D of :mod:`hybridlap.optimisers.pso_kernel` [s]."""
+    def stint_arrays(self, reserve_step: float | None = None,
+                     reserve_max: float = 10.0) -> dict:
+        """The arrays of :mod:`hybridlap.optimisers.pso_kernel` for end levels
+        ``min_fuel + r * reserve_step`` up to ``reserve_max`` [kg] above it
+        (just the minimum when ``reserve_step`` is None)."""
         m = self.model
         a = m.arrays
         fly_x, fly_t = a[0], a[1]
         n = m.laps
-        later, first = m.stint_fuels(), m.stint_fuels(first=True)
-        ok = np.isfinite(later) & (later <= m.tank + 1e-9)
-        t_lap = np.where(ok, np.interp(np.where(ok, later, 0.0), fly_x, fly_t), np.inf)
-        cum = np.concatenate(([0.0], np.cumsum(t_lap[1:])))
-        ok1 = np.isfinite(first) & (first <= m.tank + 1e-9)
-        f1 = np.where(ok1, first, 0.0)
-        t_first = np.full(n + 1, np.inf)
-        t_first[1:] = np.where(ok1[1:], np.interp(f1[1:], fly_x, fly_t)
-                               + np.interp(f1[1:], a[4], a[5]) + cum[:-1], np.inf)
-        t_later = np.where(ok, cum, np.inf)
-        t_later[0] = np.inf
-        loss_in = float(np.interp(later[1], a[7], a[8]))
-        loss_in_1 = float(np.interp(first[1], a[7], a[8])) if ok1[1] else np.inf
-        fill = np.where(ok, later, 0.0)
-        stat = np.array([m.stationary(max(f - m.min_fuel, 0.0)) for f in fill])
-        tail = stat + np.interp(fill, a[9], a[10])
-        p = np.where(ok, loss_in + tail, np.inf)
-        p1 = np.where(ok, loss_in_1 + tail, np.inf)
+        levels = [0.0] if not reserve_step else list(
+            np.arange(0.0, reserve_max + 1e-9, float(reserve_step)))
+        end = np.array([m.min_fuel + x for x in levels])
+        n_r = len(end)
+        t_first = np.full((n_r, n + 1), np.inf)
+        t_later = np.full((n_r, n + 1), np.inf)
+        start = np.full((n_r, n + 1), np.inf)
+        loss_out = np.full((n_r, n + 1), np.inf)
+        loss_in = np.full(n_r, np.inf)
+        loss_in_first = np.full(n_r, np.inf)
+        for r, e in enumerate(end):
+            later, first = m.stint_fuels(end_fuel=e), m.stint_fuels(first=True, end_fuel=e)
+            ok = np.isfinite(later) & (later <= m.tank + 1e-9)
+            t_lap = np.where(ok, np.interp(np.where(ok, later, 0.0), fly_x, fly_t), np.inf)
+            cum = np.concatenate(([0.0], np.cumsum(t_lap[1:])))
+            ok1 = np.isfinite(first) & (first <= m.tank + 1e-9)
+            f1 = np.where(ok1, first, 0.0)
+            t_first[r, 1:] = np.where(ok1[1:], np.interp(f1[1:], fly_x, fly_t)
+                                      + np.interp(f1[1:], a[4], a[5]) + cum[:-1], np.inf)
+            t_later[r, 1:] = np.where(ok[1:], cum[1:], np.inf)
+            start[r] = np.where(ok, later, np.inf)
+            loss_out[r] = np.where(ok, np.interp(np.where(ok, later, 0.0), a[9], a[10]), np.inf)
+            if ok[1]:
+                loss_in[r] = float(np.interp(later[1], a[7], a[8]))
+            if ok1[1]:
+                loss_in_first[r] = float(np.interp(first[1], a[7], a[8]))
         names = list(m.compounds)
         tyre = np.zeros((max(len(names), 1), n + 1))
         for j, name in enumerate(names):
             c = m.compounds[name]
-            ages = np.arange(n)
-            tyre[j, 1:] = np.cumsum(c.loss(ages))
+            tyre[j, 1:] = np.cumsum(c.loss(np.arange(n)))
             if c.max_laps is not None:
                 tyre[j, c.max_laps + 1:] = np.inf
-        return {"t_first": t_first, "t_later": t_later, "p_stop": p, "p_stop_after_one": p1,
+        return {"end_fuel": end, "t_first": t_first, "t_later": t_later, "start_fuel": start,
+                "loss_in": loss_in, "loss_in_first": loss_in_first, "loss_out": loss_out,
                 "tyre": tyre, "compounds": names}
 
     # ------------------------------------------------------------------ solve
-    def solve(self, method: str = "exact", stops=None, progress=None) -> "RaceResult":
+    def solve(self, method: str = "exact", stops=None, progress=None,
+              reserve_step: float | None = None, reserve_max: float = 10.0) -> "RaceResult":
         """Optimise the strategy; ``stops`` is the stop counts to search
-        (default 1 and 2 for the brute force, 0 to 4 for the exact method)."""
+        (default 1 and 2 for the brute force, 0 to 4 for the exact method).
+
+        ``reserve_step`` [kg] lets the exact method also choose the fuel each
+        stint ends with, on a grid of that step up to ``reserve_max`` [kg] above
+        the minimum (default: every stint ends at the minimum, as the brute
+        force's strategies do)."""
         if method not in METHODS:
             raise input_error(ConfigError, "race", "method", method,
                               f"must be one of {', '.join(METHODS)}")
@@ -143,7 +160,11 @@ class RaceProblem:
         if method == "brute-force":
             table = self._brute_force(stops, progress)
         else:
-            table = self._exact(stops)
+            if reserve_step is not None and not (np.isfinite(reserve_step)
+                                                 and reserve_step > 0.0):
+                raise input_error(ConfigError, "race", "reserve_step", reserve_step,
+                                  "must be a number of kg > 0")
+            table = self._exact(stops, reserve_step, reserve_max)
         runtime = _time.perf_counter() - t0
         return RaceResult.from_table(self, method, stops, table, runtime)
 
@@ -196,30 +217,34 @@ class RaceProblem:
                        feasible=True, reason="")
         return row
 
-    def _exact(self, stops) -> pd.DataFrame:
+    def _exact(self, stops, reserve_step=None, reserve_max=10.0) -> pd.DataFrame:
         m = self.model
-        s = self.stint_arrays()
+        s = self.stint_arrays(reserve_step, reserve_max)
         k_max = max(stops)
         n_c = s["tyre"].shape[0]
-        value = np.empty((k_max + 1, m.laps + 1, 1 << n_c))
-        parent = np.empty((k_max + 1, m.laps + 1, 1 << n_c, 3), dtype=np.int64)
-        stint_dp(m.laps, k_max, s["t_first"], s["t_later"], s["tyre"], s["p_stop"],
-                 s["p_stop_after_one"], value, parent)
+        n_r = len(s["end_fuel"])
+        value = np.empty((k_max + 1, m.laps + 1, n_r, 1 << n_c))
+        parent = np.empty((k_max + 1, m.laps + 1, n_r, 1 << n_c, 4), dtype=np.int64)
+        stint_dp(m.laps, k_max, s["end_fuel"], s["t_first"], s["t_later"], s["start_fuel"],
+                 s["tyre"], s["loss_in"], s["loss_in_first"], s["loss_out"], m.arrays[-1],
+                 value, parent)
         need = 2 if m.settings.two_compounds else 1
         rows = []
         for k in stops:
             masks = [mm for mm in range(1 << n_c) if bin(mm).count("1") >= need]
-            best = min(masks, key=lambda mm: value[k, m.laps, mm])
-            if not np.isfinite(value[k, m.laps, best]):
+            best = min(masks, key=lambda mm: value[k, m.laps, 0, mm])
+            if not np.isfinite(value[k, m.laps, 0, best]):
                 rows.append({"stops": k, "stop_laps": (), "fuel_loads_kg": (), "compounds": (),
                              "race_time_s": np.inf, "race_fuel_kg": np.nan, "feasible": False,
                              "reason": f"no {k}-stop strategy fits the {m.tank:g} kg tank"})
                 continue
-            laps, seq = _walk_back(parent, k, m.laps, best)
+            laps, levels, seq = _walk_back(parent, k, m.laps, best)
             names = s["compounds"]
-            strategy = m.minimal_strategy(laps, tuple(names[c] for c in seq) if names else ())
+            strategy = m.strategy_with_reserves(
+                laps, [s["end_fuel"][r] for r in levels],
+                tuple(names[c] for c in seq) if names else ())
             row = self._evaluate(strategy)
-            row["dp_race_time_s"] = float(value[k, m.laps, best])
+            row["dp_race_time_s"] = float(value[k, m.laps, 0, best])
             rows.append(row)
         return pd.DataFrame(rows)
 
@@ -230,15 +255,18 @@ def _comb(n: int, k: int) -> int:
 
 
 def _walk_back(parent, k, n, mask):
-    laps, seq = [], []
+    """(stop laps, end level of each stint, compound of each stint) of the DP's best."""
+    laps, levels, seq = [], [0], []
+    r = 0
     while True:
-        prev, prev_mask, c = parent[k, n, mask]
+        prev, prev_r, prev_mask, c = parent[k, n, r, mask]
         seq.append(int(c))
         if k == 0:
             break
         laps.append(int(prev))
-        k, n, mask = k - 1, int(prev), int(prev_mask)
-    return tuple(sorted(laps)), tuple(reversed(seq))
+        levels.append(int(prev_r))
+        k, n, r, mask = k - 1, int(prev), int(prev_r), int(prev_mask)
+    return tuple(reversed(laps)), tuple(reversed(levels)), tuple(reversed(seq))
 
 
 @dataclass

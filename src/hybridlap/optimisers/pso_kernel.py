@@ -1,30 +1,38 @@
 """Compiled exact strategy optimiser: dynamic programming over stints (numba).
 
-With every stint ending at the minimum fuel (the car carries no fuel it will
-not burn: more fuel is never faster, see :mod:`hybridlap.optimisers.pso`),
-the fuel at the start of each lap of a stint depends only on the laps left
-in it, so a stint's time, its fuel and the cost of the stop before it depend
-only on its length, its compound and whether it is the first. Let
+A strategy is a sequence of stints. Each stint ends with the fuel
+``e_r = min_fuel + r δ`` left in the tank (``r = 0`` is "just enough"; a
+reserve grid of step ``δ`` lets the optimiser carry fuel from one stint to
+the next, which can pay where a stop's stationary time is set by the tyre
+change rather than by refuelling). With the end fuel fixed, the fuel at the
+start of each lap of a stint depends only on the laps left in it, so a
+stint's time and fuel depend only on its length, its end level and whether
+it is the first. Let
 
-* ``T1[L]``, ``T[L]``: time of a first (standing) and of a later stint of
-  ``L`` laps [s], ``inf`` where its fuel does not fit in the tank;
+* ``T1[r, L]``, ``T[r, L]``: time of a first (standing) and of a later stint
+  of ``L`` laps ending at ``e_r`` [s], ``inf`` where its fuel does not fit;
+* ``F[r, L]``: the fuel that stint needs at its start [kg];
 * ``D[c, L]``: tyre loss over ``L`` laps on compound ``c`` [s] (``inf`` past
   its life);
-* ``P[L]``: cost of a stop followed by a stint of ``L`` laps: Δin of the
-  in-lap + stationary time for the fuel added + Δout of the out-lap [s]
-  (``P1`` when the stint before was a one-lap first stint, whose in-lap is the
-  standing lap).
+* ``In[r]``, ``In1[r]``: Δin of the in-lap ending a stint at ``e_r`` (the
+  in-lap of a one-lap first stint is the standing lap); ``Out[r, L]``: Δout
+  of the out-lap starting a stint (``r``, ``L``) [s];
+* the stationary time of a stop that adds ``F[r', L] - e_r`` (never
+  negative: fuel cannot be taken out).
 
-The value ``V[k, n, m]`` is the least time to finish lap ``n`` at the end of
-a stint, with ``k`` stops made before it and the compounds of the set ``m``
-used:
+The value ``V[k, n, r, m]`` is the least time to finish lap ``n`` at the end
+of a stint left with ``e_r``, after ``k`` stops, with the compounds of the
+set ``m`` used:
 
-    V[0, L, {c}]        = T1[L] + D[c, L]
-    V[k+1, n+L, m|{c}]  = min over (n, m, c) of V[k, n, m] + P[L] + T[L] + D[c, L]
+    V[0, L, r, {c}]         = T1[r, L] + D[c, L]
+    V[k+1, n+L, r', m|{c}]  = min over (n, r, m, c) of V[k, n, r, m] + In[r]
+                              + stationary(F[r', L] - e_r) + Out[r', L]
+                              + T[r', L] + D[c, L]
 
-and the best race with ``K`` stops is ``min_m V[K, N, m]`` over the allowed
-sets. Every length, count and compound is enumerated, so it is exact over
-the strategies it describes, with O(K N² C 2^C) work.
+and the best race with ``K`` stops is ``min over m of V[K, N, 0, m]``
+(finishing with more than the minimum is never better). Every length, end
+level, count and compound is enumerated: it is exact over the strategies of
+the grid, with O(K N² R² C 2^C) work.
 """
 
 from __future__ import annotations
@@ -32,44 +40,59 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from ..race.kernel import stationary_time
+
 
 @njit(cache=True)
-def stint_dp(n_laps, max_stops, t_first, t_later, tyre, p_stop, p_stop_after_one, out_value,
-             out_parent):
-    """Fill ``out_value[k, n, m]`` (see the module) and ``out_parent[k, n, m]`` =
-    (previous lap, previous set, compound) for the reconstruction.
+def stint_dp(n_laps, max_stops, end_fuel, t_first, t_later, start_fuel, tyre, loss_in,
+             loss_in_first, loss_out, limits, out_value, out_parent):
+    """Fill ``out_value[k, n, r, m]`` (see the module) and ``out_parent[k, n, r, m]`` =
+    (previous lap, previous end level, previous set, compound).
 
-    ``tyre`` (C, N+1) is D (one row of zeros without a tyre model).
+    ``end_fuel`` (R,) is e_r [kg]; ``t_first``, ``t_later``, ``start_fuel`` and
+    ``loss_out`` are (R, N+1); ``loss_in``, ``loss_in_first`` (R,); ``tyre`` (C,
+    N+1) is D (one row of zeros without a tyre model); ``limits`` as in
+    :mod:`hybridlap.race.kernel`.
     """
+    n_r = end_fuel.shape[0]
     n_c = tyre.shape[0]
-    n_m = out_value.shape[2]
+    n_m = out_value.shape[3]
     out_value[:] = np.inf
     out_parent[:] = -1
-    for c in range(n_c):
-        m = 1 << c
-        for L in range(1, n_laps + 1):
-            v = t_first[L] + tyre[c, L]
-            if v < out_value[0, L, m]:
-                out_value[0, L, m] = v
-                out_parent[0, L, m, 0] = 0
-                out_parent[0, L, m, 1] = 0
-                out_parent[0, L, m, 2] = c
+    for r in range(n_r):
+        for c in range(n_c):
+            m = 1 << c
+            for L in range(1, n_laps + 1):
+                v = t_first[r, L] + tyre[c, L]
+                if v < out_value[0, L, r, m]:
+                    out_value[0, L, r, m] = v
+                    out_parent[0, L, r, m, 0] = 0
+                    out_parent[0, L, r, m, 1] = 0
+                    out_parent[0, L, r, m, 2] = 0
+                    out_parent[0, L, r, m, 3] = c
     for k in range(max_stops):
         for n in range(1, n_laps):
-            for m in range(n_m):
-                base = out_value[k, n, m]
-                if not np.isfinite(base):
-                    continue
-                for L in range(1, n_laps - n + 1):
-                    stop = p_stop_after_one[L] if (k == 0 and n == 1) else p_stop[L]
-                    part = base + stop + t_later[L]
-                    if not np.isfinite(part):
+            for r in range(n_r):
+                into = loss_in_first[r] if (k == 0 and n == 1) else loss_in[r]
+                for m in range(n_m):
+                    base = out_value[k, n, r, m]
+                    if not np.isfinite(base):
                         continue
-                    for c in range(n_c):
-                        v = part + tyre[c, L]
-                        m2 = m | (1 << c)
-                        if v < out_value[k + 1, n + L, m2]:
-                            out_value[k + 1, n + L, m2] = v
-                            out_parent[k + 1, n + L, m2, 0] = n
-                            out_parent[k + 1, n + L, m2, 1] = m
-                            out_parent[k + 1, n + L, m2, 2] = c
+                    base += into
+                    for L in range(1, n_laps - n + 1):
+                        for r2 in range(n_r):
+                            added = start_fuel[r2, L] - end_fuel[r]
+                            if added < -1e-9 or not np.isfinite(t_later[r2, L]):
+                                continue
+                            part = (base + stationary_time(added if added > 0.0 else 0.0,
+                                                           limits)
+                                    + loss_out[r2, L] + t_later[r2, L])
+                            for c in range(n_c):
+                                v = part + tyre[c, L]
+                                m2 = m | (1 << c)
+                                if v < out_value[k + 1, n + L, r2, m2]:
+                                    out_value[k + 1, n + L, r2, m2] = v
+                                    out_parent[k + 1, n + L, r2, m2, 0] = n
+                                    out_parent[k + 1, n + L, r2, m2, 1] = r
+                                    out_parent[k + 1, n + L, r2, m2, 2] = m
+                                    out_parent[k + 1, n + L, r2, m2, 3] = c

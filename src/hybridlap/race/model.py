@@ -207,6 +207,21 @@ class RaceModel:
             loads.append(float(flying[b - a] - self.min_fuel))
         return Strategy(stops, tuple(loads), tuple(compounds))
 
+    def strategy_with_reserves(self, stop_laps, end_fuels, compounds=()) -> Strategy:
+        """The strategy with these stops whose stints end with ``end_fuels`` [kg]
+        (one per stint; the last at the minimum for the least fuel)."""
+        stops = tuple(int(x) for x in stop_laps)
+        self._check_stops(stops)
+        bounds = (0,) + stops + (self.laps,)
+        if len(end_fuels) != len(bounds) - 1:
+            raise input_error(ConfigError, "race", "end_fuels", list(end_fuels),
+                              f"needs {len(bounds) - 1} values (one per stint)")
+        loads = []
+        for j, (a, b) in enumerate(zip(bounds, bounds[1:])):
+            need = float(self.stint_fuels(first=(j == 0), end_fuel=end_fuels[j])[b - a])
+            loads.append(need if j == 0 else need - float(end_fuels[j - 1]))
+        return Strategy(stops, tuple(loads), tuple(compounds))
+
     def _stint_tables(self):
         if getattr(self, "_stints", None) is None:
             self._stints = (self.stint_fuels(first=True), self.stint_fuels())
