@@ -74,6 +74,20 @@ def test_catalunya_table_within_1_ms_at_random_loads(car):
     assert all(b - a < 0.01 for a, b in table.steps)
 
 
+@needs_catalunya
+@pytest.mark.parametrize("strategy", ["fco", "lto"])
+def test_catalunya_kers_tables_within_1_ms(car, strategy):
+    track = hl.load_track(CATALUNYA)
+    table = build_lap_table(car, track, strategy)
+    rng = np.random.default_rng(66)
+    for fuel in rng.uniform(0.0, 110.0, 6):
+        if any(a - 1e-6 <= fuel <= b + 1e-6 for a, b in table.steps):
+            continue
+        t, f, _ = strategy_lap(car, track, fuel, strategy)
+        assert abs(table.lap_time_at(fuel) - t) < 1e-3, (strategy, fuel)
+        assert abs(table.lap_fuel_at(fuel) - f) < 5e-4 * f
+
+
 def test_kers_strategies_beat_no_kers_where_they_should(car, track):
     none = build_lap_table(car, track, "none", fuel_max=40.0)
     fco = build_lap_table(car, track, "fco", fuel_max=40.0)
@@ -302,6 +316,24 @@ def test_race_command_writes_tables_plots_and_json(tmp_path, capsys):
     laps = pd.read_csv(out / "race_laps.csv")
     assert len(laps) == 12 and laps["lap_time_s"].sum() == pytest.approx(
         summary["race_time_s"], abs=2e-3)
+
+
+def test_race_settings_file_with_tyres(tmp_path, capsys):
+    settings = tmp_path / "race.toml"
+    settings.write_text('laps = 10\ntank_kg = 8.0\ntwo_compounds = true\n'
+                        '[[compounds]]\nname = "soft"\ndegradation_s_per_lap = 0.3\n'
+                        '[[compounds]]\nname = "hard"\noffset_s = 0.5\n', encoding="utf-8")
+    out = tmp_path / "race"
+    code = main(["race", "--track", "two-straights", "--step", "2", "--settings",
+                 str(settings), "--out", str(out), "--json"])
+    summary = json.loads(capsys.readouterr().out)
+    assert code == 0 and summary["laps"] == 10 and set(summary["compounds"]) == {"soft", "hard"}
+    settings.write_text('laps = 10\npit_sped_kmh = 80\n', encoding="utf-8")
+    code = main(["race", "--track", "two-straights", "--settings", str(settings),
+                 "--out", str(out)])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and len(err.splitlines()) == 1 and "pit_sped_kmh" in err
+    assert str(settings) in err
 
 
 @pytest.mark.parametrize("argv, field", [

@@ -17,12 +17,15 @@ builds the lap tables (the paper's step 1, :class:`hybridlap.race.RaceModel`).
     stops, with tyre compounds and the two-compound rule. It equals the brute
     force wherever both run (tested).
 
-Fuel loads: every stint ends at the minimum fuel. More fuel on board is never
-faster (the lap tables increase with the load; tested), so extra fuel can only
-pay where a stop's stationary time is set by the tyre change and a later stop's
-by refuelling, and only for stints of a few laps: the extra kilograms cost
-about 0.03 s per lap each while they save 1/(ρ q) ≈ 0.11 s per kg at the later
-stop. Both methods search the just-enough loads.
+Fuel loads: by default every stint ends at the minimum fuel. More fuel on
+board is never faster (the lap tables increase with the load; tested), so
+carrying fuel can only pay by shortening a later refuelling: it costs about
+0.035 s per kg per lap carried and saves 1/(ρ q) ≈ 0.11 s per kg at a
+refuelling-limited stop (nothing at one set by the tyre change). Both methods
+search the just-enough loads; ``reserve_step`` lets the exact method also
+choose the fuel each stint ends with on a grid (on Catalunya, Monza and
+Silverstone with the default rig it finds nothing better; with a slow rig it
+does, tested).
 """
 
 from __future__ import annotations
@@ -339,6 +342,7 @@ class RaceResult:
         p, m = self.problem, self.problem.model
         best = {int(r.stops): ({"stop_laps": list(r.stop_laps),
                                 "fuel_loads_kg": [round(f, 3) for f in r.fuel_loads_kg],
+                                "compounds": list(r.compounds),
                                 "race_time_s": round(float(r.race_time_s), 3),
                                 "race_fuel_kg": round(float(r.race_fuel_kg), 3)}
                                if r.feasible else None)

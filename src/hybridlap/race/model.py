@@ -10,6 +10,8 @@ own fuel load from the lap tables (:mod:`hybridlap.race.lap_table`):
   flying lap, from the car without deployment;
 * a stop at the end of lap k adds Δin at lap k's fuel, the stationary time for
   the fuel added, and Δout at lap k + 1's fuel (:mod:`hybridlap.race.pit`);
+* for a KERS strategy the standing start and the pit sides are those of the
+  KERS car without deployment;
 * tyres: ``offset + a·age + b·age²`` per lap with the stint's compound (age 0
   on the first lap of a stint; every stop changes the tyres).
 
