@@ -238,6 +238,21 @@ def test_exact_optimiser_equals_the_brute_force(short_race):
     assert len(bf.strategies) == math.comb(11, 1) + math.comb(11, 2) + math.comb(11, 3)
 
 
+@needs_catalunya
+def test_exact_equals_brute_force_on_a_66_lap_catalunya_race(car):
+    p = RaceProblem(car, hl.load_track(CATALUNYA), "none", settings={"laps": 66})
+    bf = p.solve("brute-force")
+    ex = p.solve("exact", stops=(1, 2))
+    assert len(bf.strategies) == 65 + math.comb(65, 2)
+    b, e = bf.by_stops.set_index("stops"), ex.by_stops.set_index("stops")
+    for k in (1, 2):
+        assert b.loc[k, "race_time_s"] == pytest.approx(e.loc[k, "race_time_s"], abs=1e-9)
+        assert tuple(b.loc[k, "stop_laps"]) == tuple(e.loc[k, "stop_laps"])
+    # a 66-lap race needs about 140 kg of fuel: more than the 110 kg tank
+    with pytest.raises(hl.InfeasibleError, match="no feasible strategy"):
+        p.solve("exact", stops=(0,))
+
+
 def test_carrying_fuel_pays_only_where_refuelling_is_slow(car, track):
     """With the fuel each stint ends with as a choice (a reserve grid), the exact
     optimiser can only improve on the just-enough strategies, its strategies race
