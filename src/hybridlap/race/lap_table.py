@@ -241,13 +241,21 @@ def build_lap_table(car: Car, track: Track, strategy: str = "none", kers="E2",
         # left to interpolate (the re-optimised plan's gain) is small and smooth
         from ..optimisers.lto import LTOProblem
 
+        from ..solver.lap import run_kers_kernel
+
         dry = car.mass.car_with_driver_kg
-        plan = LTOProblem(car, track, kers=kers, rules=rules, mass=dry + 0.5 * (fuel_min + top),
-                          workers=1).solve("exact").plan
+        reference = LTOProblem(car, track, kers=kers, rules=rules,
+                               mass=dry + 0.5 * (fuel_min + top), workers=1)
+        plan = reference.solve("exact").plan
+        smart = reference.smart_arrays          # (the KERS arrays do not depend on the mass)
 
         def cheap(fuel: float) -> dict:          # noqa: F811 - the LTO's reference
-            problem = LTOProblem(car, track, kers=kers, rules=rules, mass=dry + fuel, workers=1)
-            lap, ka = problem.lap(plan, smart=True)
+            # = LTOProblem(car, track, mass=dry + fuel).lap(plan, smart=True), without
+            # rebuilding the problem: the KERS car at this fuel, its lap, the fifth pass
+            arrays = packed(car_k, base + fuel)
+            lap, ka = run_kers_kernel(arrays, track, run_kernel(arrays, track), smart,
+                                      plan.request, plan.budget_zone, plan.budget,
+                                      smart.initial_energy)
             return {"lap_time": lap.lap_time, "lap_fuel": lap.fuel_used,
                     "kers_released": ka.released}
 
