@@ -7,18 +7,18 @@ figures:
 
 * ``race_distance_km = 305``: a Grand Prix is the least number of whole laps
   exceeding 305 km (FIA Formula One Sporting Regulations 2009, art. 5.3).
-* ``min_fuel_kg = 1.0``: the car must finish with fuel left; 2009 art. 6.6
-  asks for a one-litre sample after the race, so 1 kg (about 1.3 l) is kept
-  as the reserve that may never be burnt.
+* ``min_fuel_kg = 1.0``: the car must finish with fuel left; the 2009
+  Technical Regulations ask for a one-litre fuel sample to be available after
+  the race, so 1 kg (about 1.3 l) is kept as a reserve that is never burnt.
 * ``refuel_rate_l_s = 12.1``: the flow of the standard FIA refuelling rig
   used from 1994 to 2009 (about 12 litres per second).
 * ``fuel_density_kg_l = 0.75``: F1 petrol is specified at 0.720-0.775 kg/l
-  (2009 Technical Regulations, art. 19.4).
+  at 15 °C (2009 Technical Regulations, fuel article).
 * ``tyre_change_s = 4.0`` and ``stop_allowance_s = 1.0``: a 2009 stop changed
   the four wheels in about 4 s while refuelling; the allowance covers the jacks
   and the release.
-* ``pit_speed_kmh``: the track's pit-lane limit (2009: 100 km/h, art. 22.10)
-  unless given here.
+* ``pit_speed_kmh``: the track's pit-lane limit (100 km/h at most circuits
+  in 2009, 80 km/h at a few such as Monaco) unless given here.
 """
 
 from __future__ import annotations
