@@ -1640,7 +1640,8 @@ def cmd_race(args: argparse.Namespace) -> int:
     LTO), the standing start and the pit-stop lap, then searches the
     strategies: --method brute-force races every 1- and 2-stop strategy (the
     paper's PSO); --method exact finds the best for 0-4 stops by dynamic
-    programming. Every stint carries just the fuel it burns. --strategy all
+    programming. Every stint carries just the fuel it burns, unless
+    --reserve-step lets the exact method choose what it ends with. --strategy all
     does the three KERS strategies and compares them (Figs. 21-22).
 
     Writes into --out: race_laps.csv (the best strategy lap by lap),
