@@ -744,6 +744,40 @@ def _full_load_force(v, ve, g, p, total_ratios, torque_tab):
                           total_ratios[g], p[L.EFFICIENCY], radius)
 
 
+@njit(cache=True, fastmath=FASTMATH, inline="always")
+def _torque_cut(tyre_force, extra, kforce, cut, e1, gap_kers, gap_cap):
+    """A shift's torque cut over the share ``cut`` [-] of a segment (or of its
+    part after the shift point).
+
+    The engine's share of ``tyre_force`` [N] (what is left after ``extra`` and
+    the KERS force ``kforce`` [N]) is removed over the cut; E1 (``e1``), on the
+    engine side of the gearbox, loses its force there too; a KERS that may fill
+    the cut (``gap_kers`` [N], its force over the cut, at most ``gap_cap`` [N]
+    as a segment mean) gives back what it can.
+
+    Returns
+    -------
+    (float, float, float)
+        Tyre force [N], KERS force [N], and the engine force removed [N].
+    """
+    fe = tyre_force - extra - kforce
+    engine = fe * cut if fe > 0.0 else 0.0
+    removed = engine
+    if e1 and kforce > 0.0:
+        removed_k = kforce * cut
+        kforce -= removed_k
+        removed += removed_k
+    if gap_kers > 0.0 and removed > 0.0:
+        k_add = gap_kers * cut
+        if k_add > removed:
+            k_add = removed
+        if k_add > gap_cap:
+            k_add = gap_cap
+        kforce = k_add
+        removed -= k_add
+    return tyre_force - removed, kforce, engine
+
+
 @njit(cache=True, fastmath=FASTMATH)
 def forward_pass(ds, road, p, cla_tab, cda_tab, torque_tab, ebrake_tab, total_ratios, meq_tab,
                  extra_force, vb, vb_eval, v_start, join_clamped, i_start, stop_after,
@@ -956,26 +990,13 @@ def forward_pass(ds, road, p, cla_tab, cda_tab, torque_tab, ebrake_tab, total_ra
             vn = math.sqrt(v2) if v2 > MIN_SPEED * MIN_SPEED else MIN_SPEED
             mode = L.MODE_TRACTION
             shifted = False
+            e1 = kers and kp[L.K_POSITION] == 0.0
             if share < 1.0:
-                fe_used = fx - extra_force[i] - kforce
-                removed = fe_used * (1.0 - share) if fe_used > 0.0 else 0.0
-                favail -= removed
-                if kers and kforce > 0.0 and kp[L.K_POSITION] == 0.0:
-                    removed_k = kforce * (1.0 - share)     # E1 torque is interrupted too
-                    kforce -= removed_k
-                    removed += removed_k
-                if gap_kers > 0.0 and removed > 0.0:
-                    k_add = gap_kers * (1.0 - share)
-                    if k_add > removed:
-                        k_add = removed
-                    if k_add > gap_cap:
-                        k_add = gap_cap
-                    kforce = k_add
-                    removed -= k_add
-                if removed > 0.0:
-                    fx -= removed
-                    v2 = v * v + two_ds * (fx - resist) / meq
-                    vn = math.sqrt(v2) if v2 > MIN_SPEED * MIN_SPEED else MIN_SPEED
+                fx, kforce, engine = _torque_cut(fx, extra_force[i], kforce, 1.0 - share, e1,
+                                                 gap_kers, gap_cap)
+                favail -= engine
+                v2 = v * v + two_ds * (fx - resist) / meq
+                vn = math.sqrt(v2) if v2 > MIN_SPEED * MIN_SPEED else MIN_SPEED
             if timer <= 0.0 and g < ng - 1:
                 # upshift at the point of the segment where the engine reaches the
                 # upshift speed: the segment splits there. Up to it the car drives in
@@ -997,24 +1018,9 @@ def forward_pass(ds, road, p, cla_tab, cda_tab, torque_tab, ebrake_tab, total_ra
                                          gains[g + 1], resist)
                     if k2 > fx2:
                         k2 = fx2 if fx2 > 0.0 else 0.0
-                    fe2 = fx2 - extra_force[i] - k2
-                    removed = fe2 * cut if fe2 > 0.0 else 0.0
-                    fav2 -= removed
-                    if kers and k2 > 0.0 and kp[L.K_POSITION] == 0.0:
-                        # E1 turns with the engine: the shift interrupts its torque too
-                        removed_k = k2 * cut
-                        k2 -= removed_k
-                        removed += removed_k
-                    if gap_kers > 0.0 and removed > 0.0:
-                        # KERS fills the cut, at most at its own force over the cut
-                        k_add = gap_kers * cut
-                        if k_add > removed:
-                            k_add = removed
-                        if k_add > gap_cap:
-                            k_add = gap_cap
-                        k2 = k_add
-                        removed -= k_add
-                    fx2 -= removed
+                    fx2, k2, engine = _torque_cut(fx2, extra_force[i], k2, cut, e1, gap_kers,
+                                                  gap_cap)
+                    fav2 -= engine
                     v2 = v_up * v_up + 2.0 * d2 * (fx2 - resist) / meq_tab[g + 1]
                     vn = math.sqrt(v2) if v2 > MIN_SPEED * MIN_SPEED else MIN_SPEED
                     k_mean = frac * kforce + (1.0 - frac) * k2
