@@ -58,29 +58,27 @@ def fuel_before(after, first, fly_x, fly_f, st_x, st_f, tank):
 
 
 @njit(cache=True)
-def _flying_fuels(max_laps, end_fuel, fly_x, fly_f, st_x, st_f, tank, out):
-    out[0] = end_fuel
-    for r in range(1, max_laps + 1):
-        prev = out[r - 1]
-        out[r] = np.inf if prev > tank else fuel_before(prev, False, fly_x, fly_f, st_x, st_f,
-                                                         tank)
+def _back_one_lap(prev, first, fly_x, fly_f, st_x, st_f, tank, out):
+    """``out[r]`` = fuel before a lap that ends with ``prev[r - 1]`` (``inf`` once
+    that is beyond the tank), for r = 1..; ``prev`` may be ``out`` itself."""
+    for r in range(1, out.shape[0]):
+        p = prev[r - 1]
+        out[r] = np.inf if p > tank else fuel_before(p, first, fly_x, fly_f, st_x, st_f, tank)
 
 
 @njit(cache=True)
 def stint_fuels(max_laps, end_fuel, first, fly_x, fly_f, st_x, st_f, tank, out):
     """``out[r]``: fuel [kg] at the start of a stint of ``r`` laps that ends at
     ``end_fuel`` [kg] (``inf`` once beyond the tank); ``first`` when its first
-    lap is the standing lap."""
+    lap is the standing lap. ``out`` has ``max_laps + 1`` entries."""
+    out[0] = end_fuel
     if not first:
-        _flying_fuels(max_laps, end_fuel, fly_x, fly_f, st_x, st_f, tank, out)
+        _back_one_lap(out, False, fly_x, fly_f, st_x, st_f, tank, out)
         return
     flying = np.empty(max_laps + 1)
-    _flying_fuels(max_laps, end_fuel, fly_x, fly_f, st_x, st_f, tank, flying)
-    out[0] = end_fuel
-    for r in range(1, max_laps + 1):
-        prev = flying[r - 1]
-        out[r] = np.inf if prev > tank else fuel_before(prev, True, fly_x, fly_f, st_x, st_f,
-                                                         tank)
+    flying[0] = end_fuel
+    _back_one_lap(flying, False, fly_x, fly_f, st_x, st_f, tank, flying)
+    _back_one_lap(flying, True, fly_x, fly_f, st_x, st_f, tank, out)
 
 
 @njit(cache=True)
