@@ -127,6 +127,8 @@ class RaceModel:
             self.race_car = kers_car(car, load_kers(kers) if isinstance(kers, str) else kers)
         self.compounds = {c.name: c for c in s.compounds}
         self.tables = self._build_tables(progress)
+        self._arrays: tuple | None = None
+        self._stint_fuels: dict = {}
 
     def with_laps(self, laps: int) -> "RaceModel":
         """The same car, track, strategy and tables for a race of ``laps`` laps."""
@@ -135,7 +137,7 @@ class RaceModel:
         other = copy.copy(self)
         other.laps = int(laps)
         other.settings = self.settings.model_copy(update={"laps": int(laps)})
-        other._stints = None
+        other._stint_fuels = {}
         return other
 
     # ------------------------------------------------------------------ tables
@@ -172,7 +174,7 @@ class RaceModel:
     @property
     def arrays(self) -> tuple:
         """The tables as the kernel takes them (see :mod:`hybridlap.race.kernel`)."""
-        if getattr(self, "_arrays", None) is None:
+        if self._arrays is None:
             t, s = self.tables, self.settings
             rate = s.fuel_density_kg_l * s.refuel_rate_l_s
             self._arrays = (t.flying.fuel, t.flying.lap_time, t.flying.lap_fuel,
@@ -191,23 +193,23 @@ class RaceModel:
     def stint_fuels(self, first: bool = False, end_fuel: float | None = None) -> np.ndarray:
         """Fuel [kg] a stint of r = 0..laps laps needs at its start to end with
         ``end_fuel`` (default the minimum); ``first`` when it starts from rest;
-        ``inf`` where it would not fit in the tank."""
-        a = self.arrays
-        out = np.empty(self.laps + 1)
-        stint_fuels(self.laps, self.min_fuel if end_fuel is None else float(end_fuel), first,
-                    a[0], a[2], a[4], a[6], self.tank, out)
-        return out
+        ``inf`` where it would not fit in the tank. Computed once per
+        (first, end fuel) and read-only."""
+        end = self.min_fuel if end_fuel is None else float(end_fuel)
+        key = (bool(first), end)
+        cache = self._stint_fuels
+        if key not in cache:
+            a = self.arrays
+            out = np.empty(self.laps + 1)
+            stint_fuels(self.laps, end, bool(first), a[0], a[2], a[4], a[6], self.tank, out)
+            out.flags.writeable = False
+            cache[key] = out
+        return cache[key]
 
     def minimal_strategy(self, stop_laps, compounds=()) -> Strategy:
         """The strategy with these stops whose every stint ends at the minimum fuel."""
-        stops = tuple(int(x) for x in stop_laps)
-        self._check_stops(stops)
-        first, flying = self._stint_tables()
-        bounds = (0,) + stops + (self.laps,)
-        loads = [float(first[bounds[1]])]
-        for a, b in zip(bounds[1:], bounds[2:]):
-            loads.append(float(flying[b - a] - self.min_fuel))
-        return Strategy(stops, tuple(loads), tuple(compounds))
+        return self.strategy_with_reserves(stop_laps, [self.min_fuel] * (len(stop_laps) + 1),
+                                           compounds)
 
     def strategy_with_reserves(self, stop_laps, end_fuels, compounds=()) -> Strategy:
         """The strategy with these stops whose stints end with ``end_fuels`` [kg]
@@ -223,11 +225,6 @@ class RaceModel:
             need = float(self.stint_fuels(first=(j == 0), end_fuel=end_fuels[j])[b - a])
             loads.append(need if j == 0 else need - float(end_fuels[j - 1]))
         return Strategy(stops, tuple(loads), tuple(compounds))
-
-    def _stint_tables(self):
-        if getattr(self, "_stints", None) is None:
-            self._stints = (self.stint_fuels(first=True), self.stint_fuels())
-        return self._stints
 
     def tyre_array(self, strategy: Strategy) -> np.ndarray:
         """(stints, 3) tyre-loss coefficients of the strategy's compounds."""
