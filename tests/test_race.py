@@ -181,7 +181,9 @@ def test_race_time_is_the_sum_of_laps_and_pit_losses(car, track, short_race):
         if row["pit"]:
             added = strategy.fuel_loads_kg[1]
             lap_t += pit_in_loss(car, track, g, dry + fuel)
-            lap_t += m.settings.stationary_time(added)
+            st = m.settings
+            lap_t += max(added / (st.fuel_density_kg_l * st.refuel_rate_l_s),
+                         st.tyre_change_s) + st.stop_allowance_s
             after = end + added
             lap_t += pit_out_loss(car, track, g, dry + after)   # booked on the in-lap here
             fuel = after

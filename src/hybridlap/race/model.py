@@ -175,15 +175,13 @@ class RaceModel:
     def arrays(self) -> tuple:
         """The tables as the kernel takes them (see :mod:`hybridlap.race.kernel`)."""
         if self._arrays is None:
-            t, s = self.tables, self.settings
-            rate = s.fuel_density_kg_l * s.refuel_rate_l_s
+            t = self.tables
             self._arrays = (t.flying.fuel, t.flying.lap_time, t.flying.lap_fuel,
                             t.flying.kers_released, t.standing.fuel,
                             t.standing.values["extra_time"], t.standing.values["extra_fuel"],
                             t.pit_in.fuel, t.pit_in.values["loss"], t.pit_out.fuel,
                             t.pit_out.values["loss"],
-                            np.array([self.tank, self.min_fuel, rate, s.tyre_change_s,
-                                      s.stop_allowance_s]))
+                            self.settings.limits(self.tank, self.min_fuel))
         return self._arrays
 
     def stationary(self, added):

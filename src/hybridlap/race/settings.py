@@ -79,14 +79,18 @@ class RaceSettings(StrictModel):
             raise ValueError("two_compounds needs at least two compounds")
         return self
 
-    def refuel_time(self, fuel_kg):
-        """Time to put ``fuel_kg`` [kg] in the tank [s]."""
-        return fuel_kg / (self.fuel_density_kg_l * self.refuel_rate_l_s)
+    def limits(self, tank_kg: float, min_fuel_kg: float) -> np.ndarray:
+        """The race kernel's ``limits`` (:mod:`hybridlap.race.kernel`): tank [kg],
+        minimum fuel [kg], refuel rate [kg/s], tyre change [s], allowance [s]."""
+        return np.array([tank_kg, min_fuel_kg, self.fuel_density_kg_l * self.refuel_rate_l_s,
+                         self.tyre_change_s, self.stop_allowance_s])
 
-    def stationary_time(self, fuel_kg):
+    def stationary_time(self, fuel_kg: float) -> float:
         """Time stopped at the box [s]: the longer of refuelling ``fuel_kg`` and the
-        tyre change, plus the allowance."""
-        return np.maximum(self.refuel_time(fuel_kg), self.tyre_change_s) + self.stop_allowance_s
+        tyre change, plus the allowance (:func:`hybridlap.race.kernel.stationary_time`)."""
+        from .kernel import stationary_time
+
+        return float(stationary_time(float(fuel_kg), self.limits(0.0, 0.0)))
 
 
 def race_settings(values: dict | RaceSettings | None = None, source: str = "race") -> RaceSettings:
