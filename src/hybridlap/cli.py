@@ -1584,7 +1584,6 @@ def race_settings_from(args: argparse.Namespace):
         value = getattr(args, option)
         if value is not None:
             values[key] = value
-            source = "race options" if args.settings is None else source
     return race_settings(values, source)
 
 

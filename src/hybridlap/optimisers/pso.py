@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import copy
 import itertools
+import math
 import time as _time
 from dataclasses import dataclass, field
 
@@ -183,10 +184,11 @@ class RaceProblem:
     def _brute_force(self, stops, progress) -> pd.DataFrame:
         m = self.model
         rows = []
-        total = sum(_comb(m.laps - 1, k) * len(self._sequences(k)) for k in stops)
+        sequences = {k: self._sequences(k) for k in stops}
+        total = sum(math.comb(m.laps - 1, k) * len(sequences[k]) for k in stops)
         done = 0
         for k in stops:
-            seqs = self._sequences(k)
+            seqs = sequences[k]
             for laps in itertools.combinations(range(1, m.laps), k):
                 base = m.minimal_strategy(laps)
                 for seq in seqs:
@@ -250,11 +252,6 @@ class RaceProblem:
             row["dp_race_time_s"] = float(value[k, m.laps, 0, best])
             rows.append(row)
         return pd.DataFrame(rows)
-
-
-def _comb(n: int, k: int) -> int:
-    from math import comb
-    return comb(n, k)
 
 
 def _walk_back(parent, k, n, mask):

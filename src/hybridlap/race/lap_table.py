@@ -190,15 +190,41 @@ def _merge(steps: list) -> list:
     return out
 
 
-def _strategy_function(car: Car, track: Track, strategy: str, kers, rules) -> Callable:
-    if strategy not in STRATEGIES:
-        raise input_error(ConfigError, "race", "strategy", strategy,
-                          f"must be one of {', '.join(STRATEGIES)}")
+def _kers_car_lap(car_k: Car, track: Track) -> Callable[[float], dict]:
+    """The lap of the KERS car without deployment at a fuel load (the FCO's lap)."""
+    dry = car_k.mass.car_with_driver_kg
 
-    def fun(fuel: float) -> dict:
-        t, f, k = strategy_lap(car, track, fuel, strategy, kers, rules)
-        return {"lap_time": t, "lap_fuel": f, "kers_released": k}
-    return fun
+    def lap(fuel: float) -> dict:
+        arrays = run_kernel(packed(car_k, dry + fuel), track)
+        return {"lap_time": arrays.lap_time, "lap_fuel": arrays.fuel_used,
+                "kers_released": 0.0}
+    return lap
+
+
+def _lto_reference(car: Car, car_k: Car, track: Track, kers, rules,
+                   fuel: float) -> Callable[[float], dict]:
+    """The KERS lap, at any fuel load, with the LTO's optimum plan at ``fuel`` [kg]:
+    it shares the optimum's gear shifts and envelope touches, so the change left
+    to interpolate (the re-optimised plan's gain) is small and smooth."""
+    from ..optimisers.lto import LTOProblem
+    from ..solver.lap import run_kers_kernel
+
+    reference = LTOProblem(car, track, kers=kers, rules=rules,
+                           mass=car.mass.car_with_driver_kg + fuel, workers=1)
+    plan = reference.solve("exact").plan
+    smart = reference.smart_arrays          # (the KERS arrays do not depend on the mass)
+    dry = car_k.mass.car_with_driver_kg
+
+    def lap(fuel: float) -> dict:
+        # = LTOProblem(car, track, mass=...).lap(plan, smart=True), without rebuilding
+        # the problem: the KERS car at this fuel, its lap, the fifth pass
+        arrays = packed(car_k, dry + fuel)
+        laps, ka = run_kers_kernel(arrays, track, run_kernel(arrays, track), smart,
+                                   plan.request, plan.budget_zone, plan.budget,
+                                   smart.initial_energy)
+        return {"lap_time": laps.lap_time, "lap_fuel": laps.fuel_used,
+                "kers_released": ka.released}
+    return lap
 
 
 def build_lap_table(car: Car, track: Track, strategy: str = "none", kers="E2",
@@ -222,45 +248,20 @@ def build_lap_table(car: Car, track: Track, strategy: str = "none", kers="E2",
     top = car.mass.fuel_tank_kg if fuel_max is None else float(fuel_max)
     name = f"flying lap, {strategy}"
     if strategy == "none":
-        return refine_table(name, _strategy_function(car, track, strategy, kers, rules),
-                            fuel_min, top, points, tolerance, max_evaluations=max_evaluations,
-                            progress=progress)
+        def lap(fuel: float) -> dict:
+            t, f, k = strategy_lap(car, track, fuel)
+            return {"lap_time": t, "lap_fuel": f, "kers_released": k}
+
+        return refine_table(name, lap, fuel_min, top, points, tolerance,
+                            max_evaluations=max_evaluations, progress=progress)
     from ..kers import load_kers
 
-    layout = load_kers(kers) if isinstance(kers, str) else kers
-    car_k = kers_car(car, layout)
-    base = car_k.mass.car_with_driver_kg
-
-    def cheap(fuel: float) -> dict:
-        lap = run_kernel(packed(car_k, base + fuel), track)
-        return {"lap_time": lap.lap_time, "lap_fuel": lap.fuel_used, "kers_released": 0.0}
-
-    if strategy == "lto":
-        # the reference is the KERS lap with the optimum plan at half the range: it
-        # shares the optimum's gear shifts and envelope touches, so the change
-        # left to interpolate (the re-optimised plan's gain) is small and smooth
-        from ..optimisers.lto import LTOProblem
-
-        from ..solver.lap import run_kers_kernel
-
-        dry = car.mass.car_with_driver_kg
-        reference = LTOProblem(car, track, kers=kers, rules=rules,
-                               mass=dry + 0.5 * (fuel_min + top), workers=1)
-        plan = reference.solve("exact").plan
-        smart = reference.smart_arrays          # (the KERS arrays do not depend on the mass)
-
-        def cheap(fuel: float) -> dict:          # noqa: F811 - the LTO's reference
-            # = LTOProblem(car, track, mass=dry + fuel).lap(plan, smart=True), without
-            # rebuilding the problem: the KERS car at this fuel, its lap, the fifth pass
-            arrays = packed(car_k, base + fuel)
-            lap, ka = run_kers_kernel(arrays, track, run_kernel(arrays, track), smart,
-                                      plan.request, plan.budget_zone, plan.budget,
-                                      smart.initial_energy)
-            return {"lap_time": lap.lap_time, "lap_fuel": lap.fuel_used,
-                    "kers_released": ka.released}
-
+    car_k = kers_car(car, load_kers(kers) if isinstance(kers, str) else kers)
+    cheap = (_lto_reference(car, car_k, track, kers, rules, 0.5 * (fuel_min + top))
+             if strategy == "lto" else _kers_car_lap(car_k, track))
     table = refine_table(name, cheap, fuel_min, top, points, tolerance,
                          max_evaluations=max_evaluations, progress=progress)
+
     def change(fuel: float) -> dict:
         t, f, k = strategy_lap(car, track, fuel, strategy, kers, rules)
         ref = cheap(fuel)
