@@ -18,8 +18,9 @@ def lap_channels(track, car, extra_force, lap, out):
     """Fill ``out`` (Channels) from the merged lap ``lap`` (LapBuffers).
 
     The engine gives the tyre force less ``extra_force`` (N) [N], within its
-    full-load force; while driving the throttle is open even where the extra
-    force (KERS) carries all of it, so the engine burns at least its friction
+    full-load force (``extra_force`` < 0 is a harvest while driving, which the engine
+    carries too, also where it takes all of the engine's force and the tyres none);
+    while driving the throttle is open even where the extra force (KERS) carries all of it, so the engine burns at least its friction
     fuel (the map at zero torque); braking and coasting burn the overrun flow.
 
     Returns
@@ -46,7 +47,10 @@ def lap_channels(track, car, extra_force, lap, out):
         fx = lap.force[i]
         favail = lap.engine_force_available[i]
         fe = 0.0
-        if fx > 0.0:
+        # the engine drives where the tyres do, and where a harvest while driving
+        # (extra_force < 0) takes all of its force (super-clipping onto a coast)
+        drives = fx > 0.0 or extra_force[i] < 0.0
+        if drives:
             fe = fx - extra_force[i]
             if fe < 0.0:
                 fe = 0.0
@@ -56,7 +60,7 @@ def lap_channels(track, car, extra_force, lap, out):
         out.engine_speed[i] = w
         out.engine_torque[i] = torque
         out.throttle[i] = fe / favail if favail > 0.0 else 0.0
-        if fx > 0.0 and favail > 0.0:
+        if drives and favail > 0.0:
             flow = interp_uniform_2d(w, torque, car.fuel_speed_origin, car.fuel_speed_inverse_step,
                                      car.fuel_torque_origin, car.fuel_torque_inverse_step,
                                      car.fuel_flow)
