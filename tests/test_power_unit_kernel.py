@@ -279,13 +279,14 @@ def _store_balance(lap):
         else:
             step = 0.0
             en = e[i]
+            term = 0.0
             if f[i] < 0:
                 eta = harvest_efficiency(ve, a.gear[i], w, car, rec, en)
                 term = -f[i] * ds * eta
                 step += max(term - store_loss(rec, en, term / dt[i]) * dt[i], 0.0)
-                en = e[i] + step
-            if eh[i] > 0:
-                step = min(en + eh[i] - store_loss(rec, en, eh[i] / dt[i]) * dt[i],
+            if eh[i] > 0:        # one flow through the terminals with a driving harvest
+                inflow = term + eh[i]
+                step = min(en + inflow - store_loss(rec, en, inflow / dt[i]) * dt[i],
                            rec.energy_max) - e[i]
         through += abs(step)
         rebuilt = min(rebuilt + step, rec.energy_max)

@@ -554,15 +554,19 @@ def mguh_power(car, engine_power):
 
 
 @njit(**KERNEL)
-def mguh_book(kers, energy, terminal, eh, dt):
+def mguh_book(kers, energy, terminal, eh, dt, inflow):
     """The store's side of a segment in which the MGU-H gives ``eh`` [J] of electrical
-    energy while the MGU-K draws ``terminal`` [J] at the store's terminals, over ``dt`` [s].
+    energy while the MGU-K draws ``terminal`` [J] at the store's terminals or gives it
+    ``inflow`` [J] (a harvest while driving), over ``dt`` [s].
 
     The MGU-H feeds the MGU-K directly first where the rules allow it
     (``mguh_to_mguk``: that energy is outside the store's per-lap limits), the rest
     charges the store. The store sees the net flow through its terminals, with its I²R
-    loss at that flow (:func:`store_loss`), from the stored ``energy`` before the
-    segment [J]. Where the store would overflow its window, the MGU-H harvests less.
+    loss at that flow (:func:`store_loss`; one loss of the sum, not one per machine),
+    from the stored ``energy`` before the segment [J]. Where the store would overflow
+    its window, the MGU-H harvests less: the net flow x that fills it exactly,
+    x − c x² = room with the loss c x² (c = R / (V² dt)), so that an MGU-H that finds
+    the store full books nothing.
 
     Returns
     -------
@@ -575,10 +579,16 @@ def mguh_book(kers, energy, terminal, eh, dt):
     if kers.rules.mguh_to_mguk:
         direct = eh if eh < terminal else terminal
     out = terminal - direct
-    net = (eh - direct) - out
+    net = (eh - direct) - out + inflow
     after = energy + net - store_loss(kers, energy, abs(net) / dt) * dt
     if after > kers.energy_max:
-        excess = after - kers.energy_max
-        eh = eh - excess if eh > excess else 0.0
+        room = kers.energy_max - energy
+        if room < 0.0:
+            room = 0.0
+        c = store_loss(kers, energy, 1.0 / dt) * dt       # the loss of a net flow x is c x²
+        disc = 1.0 - 4.0 * c * room
+        x = (1.0 - math.sqrt(disc)) / (2.0 * c) if c > 0.0 and disc >= 0.0 else room
+        cut = net - x
+        eh = eh - cut if eh > cut else 0.0
         after = kers.energy_max
     return after, out, eh

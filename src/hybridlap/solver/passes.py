@@ -412,16 +412,19 @@ def book_kers_segment(i, seg, flows, forces, state, mguh, track, car, kers, plan
                                      mode, forces, dt, energy, recovered, track, car,
                                      kers, kout)
     eh = 0.0
-    if mguh and mode == MODE_TRACTION:
+    if mguh and (mode == MODE_TRACTION or kmode == KMODE_DRIVE_HARVEST):
         # the engine's share of the tyre force, at the segment's mean speed; booked
-        # after the MGU-K's harvest (so that the store's room holds both) or with
-        # the MGU-K's draw (one net flow through the store's terminals)
+        # with the MGU-K's draw or its harvest: one net flow through the store's
+        # terminals, one I²R loss, from the store before the segment
         p_engine = (fx - kforce - plan.extra_force[i]) * 0.5 * (v + vn) \
             / car.driveline_efficiency
         eh = mguh_power(car, p_engine) * dt
         if eh > 0.0:
-            energy, out_k, eh = mguh_book(kers, e_before if terminal > 0.0 else energy,
-                                          terminal, eh, dt)
+            inflow = 0.0
+            if kforce < 0.0:
+                w_h = ve * car.total_ratios[g] * car.inverse_wheel_radius
+                inflow = -kforce * ds * harvest_efficiency(ve, g, w_h, car, kers, e_before)
+            energy, out_k, eh = mguh_book(kers, e_before, terminal, eh, dt, inflow)
             kout.store_energy[i + 1] = energy
             if kers.rules.release_at_store and terminal > 0.0:
                 counted = out_k
@@ -526,7 +529,7 @@ def forward_pass(track, car, kers, plan, start, state, buffers):
         gb = braking_gear(v, car.total_ratios, car.wheel_radius, car.downshift_speed) if fresh \
             else g
         kforce, w, part, timer_next = 0.0, 0.0, 0.0, 0.0
-        shifted, clipped, straight = False, False, False
+        shifted, clipped, straight, lift_seg = False, False, False, False
         kmode = KMODE_NONE
         if fresh and v * v - two_ds * resist * car.inverse_equivalent_mass[gb] >= vcap * vcap:
             g, meq, fx, mode, ve, forces = coast_or_brake(v, vcap, i, gb, ve, forces, track, car,
@@ -537,6 +540,7 @@ def forward_pass(track, car, kers, plan, start, state, buffers):
         elif lifting and plan.lift_coast[i] == 1:
             vn, fx, kforce, kmode, mode, g, meq, ve, forces, fresh = lift_segment(
                 v, ve, vcap, i, g, forces, track, car, kers, env, (energy, released, recovered))
+            lift_seg = mode == MODE_COAST
             favail = 0.0
             out.clamped[i + 1] = 1 if fresh else 0
         else:
@@ -561,6 +565,8 @@ def forward_pass(track, car, kers, plan, start, state, buffers):
             fx, vn, dt, energy, released, recovered = book_kers_segment(
                 i, (v, vn, ve, vcap, g, w, meq, mode), (fx, favail, kforce, kmode, part, clipped),
                 forces, (energy, released, recovered), mguh, track, car, kers, plan, kout)
+            if lift_seg:        # a lift's engine braking, also where the MGU-K harvests nothing
+                kout.engine_brake_force[i] = kforce - fx
         record_segment(out, i, vn, ve, g, fx, favail, forces[3], mode)
         out.aero_mode[i] = 1 if (straight and mode != MODE_BRAKING) else 0
         if straight_on:
