@@ -403,6 +403,60 @@ def test_random_signed_plans_never_exceed_a_limit_and_balance(car_name, circuit,
     assert s["clipped_m"] >= 0.0
 
 
+# ============================================================== C5.12 power reduction
+
+def test_power_reduction_rate_limits_the_fall_of_the_mguk_power(strip):
+    """C5.12.6 as an option: where the plan ends a deployment at full throttle and asks
+    for super-clipping, the MGU-K's power at the wheels falls at the set rate (100 kW/s),
+    segment by segment (P_i = P_{i-1} - rate dt_{i-1}), then holds at the ERS-K floor
+    (here -10 kW electrical, -10 kW / (η_t η_e) at the wheels); without the option it
+    drops at once. The car has only a constant 150 N·m engine and the MGU-K (no drag),
+    in its top gear throughout, so nothing else changes the power."""
+    base = ideal_2026()
+    car = base.with_changes(engine={"full_load_torque_nm": [150.0] * len(base.engine.speed_rpm)})
+    n, ds = strip.n_segments, strip.step
+    push, _ = push_to(800.0, 50.0, n, ds)
+    on, off, end = int(round(300 / ds)), int(round(800 / ds)), int(round(2000 / ds))
+    req = np.zeros(n)
+    req[on:off] = 200e3
+    req[off:end] = -np.inf
+    plain = load_rules("fia-2026")
+    over = hl.overrides.parse_settings([
+        "rules.power_reduction.rate_kw_per_s=100", "rules.power_reduction.total_kw=600",
+        "rules.power_reduction.ers_power_floor_kw=-10"])
+    laps = [hl.simulate_lap(car, strip, standing_start=True, plan=power_plan(req),
+                            extra_traction_force=push, initial_soc=1.0, rules=r)
+            for r in (plain, over.apply_rules(plain))]
+    powers = []
+    for lap in laps:
+        v = lap.arrays.speed
+        powers.append(lap.kers.kers_force * 0.5 * (v[:-1] + v[1:]))
+        assert np.all(lap.arrays.gear[on:end] == 1)
+    p_off, p_on = powers
+    dt = laps[1].arrays.dt
+    assert p_off[off - 1] > 150e3 and p_off[off] < 0.0         # off: at once
+    assert np.array_equal(p_off[:off], p_on[:off])
+    eta = 0.96 * 0.985 * 0.98 * car.gearbox.efficiency         # mguk-2026's η_e and η_t
+    hold = -10e3 / eta
+    rate = 100e3
+    falls = (p_on[off:end] - p_on[off - 1:end - 1]) / dt[off - 1:end - 1]
+    ramp = off + np.flatnonzero(falls > -0.5 * rate)[0]         # where the fall stops
+    # the fall is the rate, to 1e-4 while deploying (its force sized on the predicted
+    # mean speed) and 1e-3 while harvesting; the last step lands on the floor
+    fall, drive = falls[:ramp - off - 1], p_on[off:ramp - 1] >= 0.0
+    assert ramp - off > 100 and drive.sum() > 100
+    assert np.allclose(fall[drive], -rate, rtol=1e-4)
+    assert np.allclose(fall[~drive], -rate, rtol=1e-3)
+    assert np.all(falls >= -rate * (1 + 1e-4))                  # never faster
+    # 2 s per 200 kW: the ramp's time is its drop over the rate
+    assert dt[off - 1:ramp - 1].sum() == pytest.approx((p_on[off - 1] - p_on[ramp - 1]) / rate,
+                                                       rel=1e-4)
+    # (a harvest's force is sized on the mean speed without it: its power is within 1e-3)
+    assert np.allclose(p_on[ramp:end], hold, rtol=1e-3)
+    assert np.all(p_on[ramp:end] >= hold * (1 + 1e-9))          # never beyond the floor
+    assert p_off[off:end].min() < 1.5 * hold                   # the engine allows more
+
+
 # ============================================================== lift-and-coast
 
 @needs_database

@@ -155,7 +155,9 @@ class PowerReductionLimits(StrictModel):
     """``[power_reduction]``: the limits on reducing the driver's power demand (2026
     C5.12), an option: the fastest reduction [kW per s], the largest total reduction
     [kW], the lowest ERS-K electrical power while reducing [kW], the largest reduction
-    at the start of a full-throttle period [kW] and how long it is held [s]."""
+    at the start of a full-throttle period [kW] and how long it is held [s]. The lap
+    kernel applies the first three (:func:`hybridlap.solver.passes.reduction_floor`);
+    the last two are carried but read by no kernel."""
 
     rate_kw_per_s: float = Positive
     total_kw: float = Positive

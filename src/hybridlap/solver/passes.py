@@ -103,7 +103,8 @@ def coast_or_brake(v, vcap, i, gb, ve, forces, track, car, env):
 
 
 @njit(**STEP)
-def drive(v, ve, i, g, timer, fresh, driving, forces, track, car, kers, plan, zone_left, state):
+def drive(v, ve, i, g, timer, fresh, driving, forces, track, car, kers, plan, zone_left, state,
+          floor):
     """A segment the car drives through: gear, engine, KERS, torque cut and upshift.
 
     On the envelope (``fresh``) the gear is picked afresh (:func:`zone_gear`);
@@ -117,7 +118,10 @@ def drive(v, ve, i, g, timer, fresh, driving, forces, track, car, kers, plan, zo
     (part-throttle harvesting) and then cuts the drive (super-clipping),
     :func:`drive_harvest`.
 
-    ``state`` is (stored energy, released, recovered) [J] (unused without KERS).
+    ``state`` is (stored energy, released, recovered) [J] (unused without KERS);
+    ``floor`` [W] the lowest MGU-K power at the wheels the C5.12 power-reduction limits
+    allow in this segment (:func:`reduction_floor`; -inf without them): it raises the
+    plan's request, and a harvest is held within the rules' ERS-K floor too.
 
     Returns
     -------
@@ -154,6 +158,14 @@ def drive(v, ve, i, g, timer, fresh, driving, forces, track, car, kers, plan, zo
     if kers is not None:
         engine_side = kers.position == POSITION_ENGINE
         request = plan.request[i]
+        if floor > request:
+            request = floor
+        if request < 0.0 and kers.rules.ers_power_floor > -math.inf:
+            # the ERS-K's electrical power (at its DC bus: the wheels' times η_t η_e)
+            # stays above the floor while it cuts the drive
+            p_min = kers.rules.ers_power_floor / harvest_efficiency(v, g, w, car, kers, state[0])
+            if p_min > request:
+                request = p_min
         if request > 0.0:
             # no deployment where the engine alone already saturates the tyres, except
             # to fill the torque cut of an upshift (E1 cannot: the shift interrupts it)
@@ -438,6 +450,33 @@ def book_kers_segment(i, seg, flows, forces, state, mguh, track, car, kers, plan
 
 
 @njit(**KERNEL)
+def reduction_floor(kers, period, p_prev, p_top, dt_prev):
+    """The lowest MGU-K power at the wheels [W] the 2026 power-reduction limits (C5.12.6)
+    allow in a segment, -inf where they do not apply.
+
+    Our reading of C5.12.6 (quoted in the rule file ``fia-2026``): while the driver keeps
+    full throttle, the power unit may reduce the driver's maximum power demand by at most
+    ``power_reduction_rate`` (100 kW in any 1 s) and by at most ``power_reduction_total``
+    (600 kW) in all, and the ERS-K's electrical power must stay above
+    ``ers_power_floor`` (-250 kW) meanwhile. The ICE at full throttle gives what it can
+    at its speed, so a reduction is the MGU-K's: where its deployment ends or tapers
+    faster, or super-clipping begins, its power at the wheels falls from the last
+    segment's ``p_prev`` [W] by at most rate × the last segment's time ``dt_prev`` [s],
+    and never below the period's highest ``p_top`` [W] less the total. A full-throttle
+    period (``period``: the last segment was a traction one) ends at a lift or braking.
+    The hard limits (the taper, the machine, the store, the per-lap limits) stay above
+    this floor: where they bind, the power falls faster (the rules' power cap wins).
+    Not modelled: C5.12.4's 150 kW step held 1 s at the start of full throttle.
+    """
+    rules = kers.rules
+    if not period or rules.power_reduction_rate == math.inf:
+        return -math.inf
+    floor = p_prev - rules.power_reduction_rate * dt_prev
+    total = p_top - rules.power_reduction_total
+    return floor if floor > total else total
+
+
+@njit(**KERNEL)
 def forward_pass(track, car, kers, plan, start, state, buffers):
     """Forward traction pass merged with the braking envelope, with optional KERS.
 
@@ -505,6 +544,9 @@ def forward_pass(track, car, kers, plan, start, state, buffers):
     mguh = False
     if kers is not None:
         mguh = kers.rules.mguh_allowed and car.mguh_share > 0.0
+    # C5.12: the full-throttle period, the MGU-K's last power and the period's highest [W]
+    period = variable(False)
+    p_prev, p_top, dt_prev = 0.0, 0.0, 0.0
     fresh = variable(True)
     driving = variable(False)
     g = variable(0)
@@ -519,6 +561,10 @@ def forward_pass(track, car, kers, plan, start, state, buffers):
             energy, recovered = replay_merged(track, car, kers, ref.lap, i, j, energy,
                                               recovered, out, kout)
             v, g, timer, i = ref.lap.speed[j], ref.lap.gear[j - 1], 0.0, j
+            # (the copied segments start after braking and use no MGU-K power)
+            period = ref.lap.mode[j - 1] == MODE_TRACTION
+            p_prev, p_top = 0.0, 0.0
+            dt_prev = 2.0 * ds / (ref.lap.speed[j - 1] + v)
             continue
         ve = v + 0.5 * dv_prev
         fy, nb, fz, fd, fr, fg = segment_forces(ve, track, i, car)
@@ -552,9 +598,12 @@ def forward_pass(track, car, kers, plan, start, state, buffers):
             zone_left = math.inf
             if kers is not None and plan.budget_zone[i] >= 0:
                 zone_left = plan.budget[plan.budget_zone[i]] - kout.zone_spent[plan.budget_zone[i]]
+            floor = -math.inf
+            if kers is not None:
+                floor = reduction_floor(kers, period, p_prev, p_top, dt_prev)
             g, timer, meq, w, favail, fx, kforce, vn, shifted, timer_next, part, clipped = drive(
                 v, ve, i, g, timer, fresh, driving, forces, track, car, kers, plan, zone_left,
-                (energy, released, recovered))
+                (energy, released, recovered), floor)
             vn, fx, kforce, mode, g, meq, ve, forces, fresh = onto_envelope(
                 v, vn, vcap, i, fx, kforce, meq, forces, ve, g, track, car, env)
             kmode = KMODE_DEPLOY if kforce > 0.0 else (
@@ -567,6 +616,10 @@ def forward_pass(track, car, kers, plan, start, state, buffers):
                 forces, (energy, released, recovered), mguh, track, car, kers, plan, kout)
             if lift_seg:        # a lift's engine braking, also where the MGU-K harvests nothing
                 kout.engine_brake_force[i] = kforce - fx
+            p_now = kout.kers_force[i] * 0.5 * (v + vn)
+            p_top = p_now if (not period or p_now > p_top) else p_top
+            period = mode == MODE_TRACTION
+            p_prev, dt_prev = p_now, dt
         record_segment(out, i, vn, ve, g, fx, favail, forces[3], mode)
         out.aero_mode[i] = 1 if (straight and mode != MODE_BRAKING) else 0
         if straight_on:
