@@ -20,8 +20,9 @@ def lap_channels(track, car, extra_force, lap, out):
     The engine gives the tyre force less ``extra_force`` (N) [N], within its
     full-load force (``extra_force`` < 0 is a harvest while driving, which the engine
     carries too, also where it takes all of the engine's force and the tyres none);
-    while driving the throttle is open even where the extra force (KERS) carries all of it, so the engine burns at least its friction
-    fuel (the map at zero torque); braking and coasting burn the overrun flow.
+    while driving the throttle is open even where the extra force (KERS) carries all of
+    it, so the engine burns at least its friction fuel (the map at zero torque); braking
+    and coasting burn the overrun flow.
 
     Returns
     -------
