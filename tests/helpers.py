@@ -266,10 +266,16 @@ class Reference:
             return self.mu(self.mu_x, 0.5 * nr, 1) * nr - f
         return brentq(excess, 0.0, 10.0 * self.m * G, xtol=1e-10, rtol=1e-14)
 
+    def braking_band(self, g: int) -> float:
+        """Lowest speed [m/s] at which the car brakes in gear ``g`` (≥ 1): the driver
+        shifts down once the engine falls below the downshift speed, or as soon as the
+        gear below can take the speed within the rev limit."""
+        return max(self.down * self.r / self.tau[g], self.rev * self.r / self.tau[g - 1])
+
     def braking_gear(self, v: float) -> int:
-        """Highest gear that keeps the engine at or above the downshift speed."""
-        for g in range(self.tau.size - 1, -1, -1):
-            if v * self.tau[g] / self.r >= self.down:
+        """Highest gear whose braking band starts below ``v``."""
+        for g in range(self.tau.size - 1, 0, -1):
+            if v > self.braking_band(g) * (1.0 + 1e-9):
                 return g
         return 0
 
@@ -287,7 +293,7 @@ class Reference:
             while True:
                 top = hi * hi
                 if g < self.tau.size - 1:
-                    top = min(top, (self.down * self.r / self.tau[g + 1]) ** 2)
+                    top = min(top, self.braking_band(g + 1) ** 2)
                 acc += (top - v2) * self.meq[g]
                 if top >= hi * hi:
                     break
@@ -439,7 +445,7 @@ class Reference:
             stop.terminal = True
             events = [stop]
             if gear > 0:
-                v_shift = self.down * self.r / self.tau[gear]
+                v_shift = self.braking_band(gear)
 
                 def shift(t, y, v_shift=v_shift):
                     return y[1] - v_shift

@@ -355,7 +355,7 @@ class _Vehicle:
 
     def gear(self, v: float) -> int:
         r = self.record
-        return braking_gear(v, r.total_ratios, self.radius, r.downshift_speed)
+        return braking_gear(v, r.braking_road_speed)
 
     def engine_brake_force(self, v: float, g: int) -> float:
         """Closed-throttle engine braking at the wheels in gear ``g`` [N]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numpy as np
 from numba import njit
 
 from . import KERNEL, STEP
@@ -175,28 +176,49 @@ def best_gear(speed, total_ratios, inverse_wheel_radius, rev_limit, upshift_spee
 
 
 @njit(**KERNEL)
-def braking_gear(speed, total_ratios, wheel_radius, downshift_speed):
-    """Gear while braking: the highest gear that keeps the engine above the
-    downshift threshold, so the driver shifts down as the revs fall.
+def braking_gear(speed, braking_road_speed):
+    """Gear while braking: the highest gear whose braking speed band starts below
+    ``speed`` (a car at the rev limit in gear g, held there before a braking
+    point, brakes in g).
+
+    The driver shifts down as the revs fall: out of gear g + 1 once the engine
+    falls below the downshift speed, or earlier, as soon as gear g can take the
+    speed within the rev limit. The gear is never above the one a car at this
+    speed can be in (the engine at or below its rev limit), so a car that
+    reaches a braking point shifts down there or holds its gear, never up.
+    ``braking_road_speed[g]`` is the car speed where the band of gear g starts,
+    max(ω_down R / τ_g, ω_rev R / τ_(g-1)) (0 for first gear; see
+    :func:`braking_road_speeds`).
 
     Parameters
     ----------
     speed : float
         [m/s].
-    total_ratios : ndarray
-        τ per gear [-].
-    wheel_radius : float
-        [m].
-    downshift_speed : float
-        Downshift engine-speed threshold [rad/s].
+    braking_road_speed : ndarray
+        Lowest car speed at which the car brakes in each gear [m/s], increasing.
 
     Returns
     -------
     int
         Gear index (0 = first).
     """
-    threshold = downshift_speed * wheel_radius
-    for g in range(total_ratios.shape[0] - 1, -1, -1):
-        if speed * total_ratios[g] >= threshold:
+    for g in range(braking_road_speed.shape[0] - 1, 0, -1):
+        if speed > braking_road_speed[g] * (1.0 + 1e-9):
             return g
     return 0
+
+
+def braking_road_speeds(total_ratios, wheel_radius, rev_limit, downshift_speed):
+    """The car speed [m/s] at which each gear's braking band starts (first gear: 0).
+
+    Gear g (g ≥ 1) holds while braking from ω_down R / τ_g (the downshift
+    engine speed ``downshift_speed`` [rad/s] in it) or from ω_rev R / τ_(g-1)
+    (the rev limit ``rev_limit`` [rad/s] in the gear below), whichever is
+    higher; ``total_ratios`` τ [-], ``wheel_radius`` R [m].
+    """
+    ratios = np.asarray(total_ratios, dtype=float)
+    down = downshift_speed * wheel_radius / ratios
+    band = down.copy()
+    band[0] = 0.0
+    band[1:] = np.maximum(down[1:], rev_limit * wheel_radius / ratios[:-1])
+    return band

@@ -202,7 +202,7 @@ def braking_v2(v, force, ds, car):
     total_ratios = car.total_ratios
     meq_tab = car.equivalent_mass
     inv_meq = car.inverse_equivalent_mass
-    g = braking_gear(v, total_ratios, car.wheel_radius, car.downshift_speed)
+    g = braking_gear(v, car.braking_road_speed)
     lo = v * v
     left = ds
     ng = total_ratios.shape[0]
@@ -210,7 +210,7 @@ def braking_v2(v, force, ds, car):
         v2 = lo + 2.0 * left * force * inv_meq[g]
         if g == ng - 1 or force <= 0.0:
             return v2
-        b = car.downshift_road_speed[g + 1]       # gear g + 1 holds above this speed
+        b = car.braking_road_speed[g + 1]       # gear g + 1 holds above this speed
         if v2 <= b * b:
             return v2
         left -= (b * b - lo) * meq_tab[g] / (2.0 * force)
@@ -225,7 +225,7 @@ def braking_meq(v_lo, v_hi, car):
     (as :func:`braking_v2` integrates it)."""
     total_ratios = car.total_ratios
     meq_tab = car.equivalent_mass
-    g = braking_gear(v_lo, total_ratios, car.wheel_radius, car.downshift_speed)
+    g = braking_gear(v_lo, car.braking_road_speed)
     span = v_hi * v_hi - v_lo * v_lo
     if span <= 0.0:
         return meq_tab[g]
@@ -235,7 +235,7 @@ def braking_meq(v_lo, v_hi, car):
     while True:
         top = v_hi * v_hi
         if g < ng - 1:
-            b = car.downshift_road_speed[g + 1]
+            b = car.braking_road_speed[g + 1]
             if b * b < top:
                 top = b * b
         acc += (top - lo) * meq_tab[g]
@@ -331,7 +331,7 @@ def braking_envelope(track, car, env):
         v = vb_next
         ve = v + 0.5 * dv_prev
         fy, nb, fz, fd, fr, fg = segment_forces(ve, track, i, car)
-        g = braking_gear(ve, car.total_ratios, car.wheel_radius, car.downshift_speed)
+        g = braking_gear(ve, car.braking_road_speed)
         resist = fd + fr + fg
         out_eval[i] = ve
         env.lateral_force[i] = fy

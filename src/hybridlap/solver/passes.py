@@ -63,7 +63,9 @@ def braking_on_envelope(v, vn, i, track, car, env):
     The forces are those the reverse braking lap evaluated (at its speed, so
     that the braking is exactly at the friction limit, kept in ``env``); the
     equivalent mass is that of the braking gears over the speed drop
-    (:func:`braking_meq`).
+    (:func:`braking_meq`), and the gear the one the car brakes in at its entry
+    speed (the envelope's was taken at the envelope's own speed, which may be
+    higher than the car's where it joins the envelope).
 
     Returns
     -------
@@ -75,7 +77,7 @@ def braking_on_envelope(v, vn, i, track, car, env):
     meq = braking_meq(vn, v, car)
     fx = meq * (vn * vn - v * v) * (0.5 * track.inverse_segment_length) + resist
     forces = (env.lateral_force[i], env.body_load[i], env.downforce[i], resist)
-    return env.eval_speed[i], forces, env.gear[i], meq, fx
+    return env.eval_speed[i], forces, braking_gear(v, car.braking_road_speed), meq, fx
 
 
 @njit(**KERNEL)
@@ -103,7 +105,8 @@ def coast_or_brake(v, vcap, i, gb, ve, forces, track, car, env):
 
 
 @njit(**STEP)
-def drive(v, ve, i, g, timer, fresh, driving, forces, track, car, kers, plan, zone_left, state):
+def drive(v, ve, i, g, timer, fresh, driving, hold, forces, track, car, kers, plan, zone_left,
+          state):
     """A segment the car drives through: gear, engine, KERS, torque cut and upshift.
 
     On the envelope (``fresh``) the gear is picked afresh (:func:`zone_gear`);
@@ -118,6 +121,8 @@ def drive(v, ve, i, g, timer, fresh, driving, forces, track, car, kers, plan, zo
     :func:`drive_harvest`.
 
     ``state`` is (stored energy, released, recovered) [J] (unused without KERS).
+    ``hold``: the car brakes within a shift time (:func:`upshift_held`), so it keeps
+    its gear past the upshift speed, up to the rev limit.
 
     Returns
     -------
@@ -133,7 +138,7 @@ def drive(v, ve, i, g, timer, fresh, driving, forces, track, car, kers, plan, zo
     two_ds = 2.0 * ds
     ng = car.total_ratios.shape[0]
     if fresh:
-        g, timer = zone_gear(v, g, timer, driving, car)
+        g, timer = zone_gear(v, g, timer, driving, hold, car)
     meq = car.equivalent_mass[g]
     inv_meq = car.inverse_equivalent_mass[g]
     w = clutch_engine_speed(v, car.total_ratios[g], car.inverse_wheel_radius, car.launch_speed,
@@ -172,12 +177,12 @@ def drive(v, ve, i, g, timer, fresh, driving, forces, track, car, kers, plan, zo
                                         gap_cap)
         favail -= engine
         vn = speed_after(v, fx - resist, inv_meq, two_ds)
-    fx, vn = rev_limited(v, vn, fx, resist, meq, g, car, ds)
+    fx, vn = rev_limited(v, vn, fx, resist, meq, g, hold, car, ds)
     if kforce > fx:
         kforce = fx if fx > 0.0 else 0.0
     shifted = False
     timer_next = 0.0
-    if timer <= 0.0 and g < ng - 1:
+    if timer <= 0.0 and g < ng - 1 and not hold:
         shifted, vs, fs, ks, fav_s, timer_next = upshift_split(
             v, vn, forces, g, extra, kforce, favail, p_seg, engine_side, gap_kers, gap_cap, car,
             ds)
@@ -235,12 +240,41 @@ def lift_and_coast(v, ve, g, forces, track, car, kers, state):
 
 
 @njit(**KERNEL)
-def gear_after(g, timer, vn, dt, fresh, shifted, timer_next, car):
+def upshift_held(i, v, dv, g, vb, car, ds):
+    """Whether a car in gear ``g`` entering segment ``i`` at ``v`` [m/s] would brake
+    within a shift time, and so keeps its gear past the upshift speed.
+
+    A driver does not shift up just before a braking point: the shift would
+    not finish (its torque cut lasts ``car.shift_time``) before the car shifts
+    down again. The car meets the braking envelope ``vb`` (N+1 node speeds
+    [m/s]) at the first node ahead where the envelope is at or below its
+    speed, estimated as ``v`` plus the last segment's gain ``dv`` [m/s] per
+    segment (the speed falls ahead only by braking); the test looks over the
+    distance covered in a shift time at ``v`` plus two segments of ``ds`` [m].
+    Only near the upshift speed (within 2 %) is it asked.
+    """
+    if g >= car.total_ratios.shape[0] - 1 or v < 0.98 * car.upshift_road_speed[g]:
+        return False
+    n = vb.shape[0] - 1
+    gain = dv if dv > 0.0 else 0.0
+    steps = int(v * car.shift_time / ds) + 2
+    for step in range(1, steps + 1):
+        k = i + step
+        if k > n:
+            k -= n
+        if vb[k] <= v + gain * step:
+            return True
+    return False
+
+
+@njit(**KERNEL)
+def gear_after(g, timer, vn, dt, fresh, shifted, timer_next, hold, car):
     """Gear and shift timer [s] for the next segment after one of ``dt`` [s] ending at ``vn``
     [m/s]. After an upshift inside the segment (``shifted``): the next gear and the
     rest of its torque cut (``timer_next``). Otherwise the shift timer runs down,
     then off the envelope the engine speed shifts up at the upshift speed and
-    down below the downshift speed, each shift starting a torque cut."""
+    down below the downshift speed, each shift starting a torque cut; no upshift where
+    the car is about to brake (``hold``, :func:`upshift_held`)."""
     if shifted:
         return g + 1, timer_next
     if timer > 0.0:
@@ -250,7 +284,7 @@ def gear_after(g, timer, vn, dt, fresh, shifted, timer_next, car):
     if timer <= 0.0 and not fresh:
         ratio = car.total_ratios[g]
         wn = vn * ratio * car.inverse_wheel_radius
-        if wn >= car.upshift_speed and g < car.total_ratios.shape[0] - 1:
+        if wn >= car.upshift_speed and g < car.total_ratios.shape[0] - 1 and not hold:
             return g + 1, car.shift_time
         if wn < car.downshift_speed and g > 0:
             return g - 1, car.shift_time
@@ -366,11 +400,11 @@ def lift_segment(v, ve, vcap, i, g, forces, track, car, kers, env, state):
 
 
 @njit(**KERNEL)
-def after_segment(g, timer, v, vn, dt, fresh, shifted, timer_next, mode, kmode, car):
+def after_segment(g, timer, v, vn, dt, fresh, shifted, timer_next, mode, kmode, hold, car):
     """The gear and shift timer for the next segment (:func:`gear_after`), and the
     speed step [m/s] that extrapolates its evaluation speed: this segment's, where
     the car went on accelerating in one gear (or coasting in a lift), else 0."""
-    g_next, timer = gear_after(g, timer, vn, dt, fresh, shifted, timer_next, car)
+    g_next, timer = gear_after(g, timer, vn, dt, fresh, shifted, timer_next, hold, car)
     smooth = not fresh and not shifted and g_next == g and (
         mode == MODE_TRACTION or (kmode == KMODE_LIFT_COAST and mode == MODE_COAST))
     return g_next, timer, (vn - v if smooth else 0.0)
@@ -522,8 +556,9 @@ def forward_pass(track, car, kers, plan, start, state, buffers):
         resist = fd + fr + fg
         forces = (fy, nb, fz, resist)
         vcap = vb[i + 1]
+        hold = upshift_held(i, v, dv_prev, g, vb, car, ds)
         # quick test: if even coasting overshoots the envelope, this segment brakes
-        gb = braking_gear(v, car.total_ratios, car.wheel_radius, car.downshift_speed) if fresh \
+        gb = braking_gear(v, car.braking_road_speed) if fresh \
             else g
         kforce, w, part, timer_next = 0.0, 0.0, 0.0, 0.0
         shifted, clipped, straight = False, False, False
@@ -549,8 +584,8 @@ def forward_pass(track, car, kers, plan, start, state, buffers):
             if kers is not None and plan.budget_zone[i] >= 0:
                 zone_left = plan.budget[plan.budget_zone[i]] - kout.zone_spent[plan.budget_zone[i]]
             g, timer, meq, w, favail, fx, kforce, vn, shifted, timer_next, part, clipped = drive(
-                v, ve, i, g, timer, fresh, driving, forces, track, car, kers, plan, zone_left,
-                (energy, released, recovered))
+                v, ve, i, g, timer, fresh, driving, hold, forces, track, car, kers, plan,
+                zone_left, (energy, released, recovered))
             vn, fx, kforce, mode, g, meq, ve, forces, fresh = onto_envelope(
                 v, vn, vcap, i, fx, kforce, meq, forces, ve, g, track, car, env)
             kmode = KMODE_DEPLOY if kforce > 0.0 else (
@@ -568,7 +603,7 @@ def forward_pass(track, car, kers, plan, start, state, buffers):
             zone_time = zone_time + dt if in_zone else 0.0
         driving = mode == MODE_TRACTION
         g, timer, dv_prev = after_segment(g, timer, v, vn, dt, fresh, shifted, timer_next,
-                                          mode, kmode, car)
+                                          mode, kmode, hold, car)
         v = vn
         if (check_join and fresh and start.join[i + 1] == 1) or (
                 start.stop_after >= 0 and fresh and i + 1 >= start.stop_after):

@@ -126,7 +126,7 @@ class CarRecord(NamedTuple):
     transfer_gain: np.ndarray        # longitudinal load transfer per newton, per gear [-]
     inverse_transfer_gain: np.ndarray  # per gear [-] (inf where the gain is 0)
     upshift_road_speed: np.ndarray   # per gear: car speed at the upshift engine speed [m/s]
-    downshift_road_speed: np.ndarray  # per gear: car speed at the downshift engine speed [m/s]
+    braking_road_speed: np.ndarray   # per gear: lowest car speed it brakes in [m/s] (braking_gear)
     # ---- the hybrid power units (issue 12): the MGU-H read by the KERS pass, Straight Mode
     fuel_heating_value: float        # lower heating value of the fuel [J/kg] (nan: not given)
     mguh_share: float                # MGU-H electrical power per engine brake power [-] (0: none)

@@ -185,18 +185,22 @@ def full_load_force(v, ve, g, car):
 
 
 @njit(**STEP)
-def zone_gear(v, g, timer, driving, car):
+def zone_gear(v, g, timer, driving, hold, car):
     """The gear of a segment entered on the braking envelope, and the shift timer [s].
 
     On the envelope the gear is picked afresh (the paper's best gear of each
     traction zone, :func:`hybridlap.models.powertrain.best_gear`); an upshift
     while driving still cuts the torque for the shift time, which costs time
-    only where the cut car falls below the envelope.
+    only where the cut car falls below the envelope. A car about to brake
+    again (``hold``: between two braking segments on a corner's limit) keeps a
+    lower gear it is in rather than shift up for a segment.
     """
     g_best = best_gear(v, car.total_ratios, car.inverse_wheel_radius, car.rev_limit,
                        car.upshift_speed,
                        car.launch_speed, car.driveline_efficiency, car.engine_origin,
                        car.engine_inverse_step, car.full_load_torque)
+    if hold and g_best > g:
+        return g, timer
     if not driving:
         timer = 0.0
     elif g_best > g and timer <= 0.0:
@@ -239,7 +243,7 @@ def torque_cut(tyre_force, extra, kforce, cut, engine_side, gap_kers, gap_cap):
 
 
 @njit(**KERNEL)
-def rev_limited(v, vn, fx, resist, meq, g, car, ds):
+def rev_limited(v, vn, fx, resist, meq, g, held, car, ds):
     """The tyre force [N] and exit speed [m/s] of a top-gear segment whose engine would
     pass its rev limit.
 
@@ -247,10 +251,11 @@ def rev_limited(v, vn, fx, resist, meq, g, car, ds):
     limit's road speed v_rev at the segment's end, F = R + m_eq (v_rev² − v²) / (2 ds)
     (the resistances ``resist`` [N] at the limit), instead of full load up to the
     limit and a cut after it, which would make the speed saw from segment to segment.
-    Below the top gear the car shifts up before the limit; there and below v_rev
-    ``fx`` and ``vn`` are returned as they are.
+    Below the top gear the car shifts up before the limit, unless it keeps its gear
+    before a braking point (``held``); elsewhere and below v_rev ``fx`` and ``vn``
+    are returned as they are.
     """
-    if g < car.total_ratios.shape[0] - 1:
+    if g < car.total_ratios.shape[0] - 1 and not held:
         return fx, vn
     v_rev = car.rev_limit / (car.total_ratios[g] * car.inverse_wheel_radius)
     if not vn > v_rev or v > v_rev * (1.0 + 1e-12):

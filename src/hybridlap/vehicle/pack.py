@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..models.powertrain import equivalent_mass
+from ..models.powertrain import braking_road_speeds, equivalent_mass
 from ..solver.records import CarRecord
 from ..units import KMH, RPM
 from .fuel_map import friction_torque, willans_fuel_mass_flow
@@ -226,7 +226,8 @@ def pack_car(car: Car, mass: float | None = None) -> CarRecord:
         fuel_torque_inverse_step=1.0 / dt, fuel_flow=np.ascontiguousarray(flow),
         total_ratios=ratios,
         upshift_road_speed=gb.upshift_rpm * RPM * radius / ratios,
-        downshift_road_speed=gb.downshift_rpm * RPM * radius / ratios,
+        braking_road_speed=braking_road_speeds(ratios, radius, e.rev_limit_rpm * RPM,
+                                               gb.downshift_rpm * RPM),
         fuel_heating_value=(np.nan if e.fuel_lower_heating_value_mjkg is None
                             else e.fuel_lower_heating_value_mjkg * 1e6),
         mguh_share=0.0 if car.mguh is None else float(car.mguh.harvest_share),
