@@ -308,7 +308,9 @@ def braking_envelope(track, car, env):
     forces were evaluated [m/s]: the mid speed of the segment extrapolated
     from the last step (second order where the braking is smooth, plain
     explicit after a cap); ``env.lateral_force``, ``body_load``, ``downforce``,
-    ``resistance`` and ``gear`` the loads and the braking gear there, which
+    ``resistance`` the loads there, and ``gear`` the braking gear at the
+    segment's end (its lower speed: a car that joins the envelope inside the
+    segment, below the envelope's entry speed, can always be in it), which
     the forward pass reuses where it brakes on the envelope.
     """
     node_cap = env.node_cap
@@ -331,7 +333,7 @@ def braking_envelope(track, car, env):
         v = vb_next
         ve = v + 0.5 * dv_prev
         fy, nb, fz, fd, fr, fg = segment_forces(ve, track, i, car)
-        g = braking_gear(ve, car.braking_road_speed)
+        g = braking_gear(v, car.braking_road_speed)      # the gear at the segment's end
         resist = fd + fr + fg
         out_eval[i] = ve
         env.lateral_force[i] = fy

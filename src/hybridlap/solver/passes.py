@@ -63,9 +63,7 @@ def braking_on_envelope(v, vn, i, track, car, env):
     The forces are those the reverse braking lap evaluated (at its speed, so
     that the braking is exactly at the friction limit, kept in ``env``); the
     equivalent mass is that of the braking gears over the speed drop
-    (:func:`braking_meq`), and the gear the one the car brakes in at its entry
-    speed (the envelope's was taken at the envelope's own speed, which may be
-    higher than the car's where it joins the envelope).
+    (:func:`braking_meq`).
 
     Returns
     -------
@@ -77,7 +75,7 @@ def braking_on_envelope(v, vn, i, track, car, env):
     meq = braking_meq(vn, v, car)
     fx = meq * (vn * vn - v * v) * (0.5 * track.inverse_segment_length) + resist
     forces = (env.lateral_force[i], env.body_load[i], env.downforce[i], resist)
-    return env.eval_speed[i], forces, braking_gear(v, car.braking_road_speed), meq, fx
+    return env.eval_speed[i], forces, env.gear[i], meq, fx
 
 
 @njit(**KERNEL)
@@ -247,8 +245,8 @@ def upshift_held(i, v, dv, g, vb, car, ds):
     A driver does not shift up just before a braking point: the shift would
     not finish (its torque cut lasts ``car.shift_time``) before the car shifts
     down again. The car meets the braking envelope ``vb`` (N+1 node speeds
-    [m/s]) at the first node ahead where the envelope is at or below its
-    speed, estimated as ``v`` plus the last segment's gain ``dv`` [m/s] per
+    [m/s]) where the envelope falls (a braking zone or a tightening corner,
+    not a corner's constant limit) to its speed, estimated as ``v`` plus the last segment's gain ``dv`` [m/s] per
     segment (the speed falls ahead only by braking); the test looks over the
     distance covered in a shift time at ``v`` plus two segments of ``ds`` [m].
     Only near the upshift speed (within 2 %) is it asked.
@@ -262,7 +260,7 @@ def upshift_held(i, v, dv, g, vb, car, ds):
         k = i + step
         if k > n:
             k -= n
-        if vb[k] <= v + gain * step:
+        if vb[k] <= v + gain * step and vb[k] < vb[k - 1]:
             return True
     return False
 
