@@ -191,11 +191,14 @@ def _kinetic_energy_lost(car, v_from, v_to):
     meq = equivalent_masses(kcar)
     tau = np.asarray(kcar.gearbox.ratios) * kcar.gearbox.final_drive
     r, down = kcar.geometry.wheel_radius_m, kcar.gearbox.downshift_rpm * RPM
-    shifts = sorted(down * r / t for t in tau[1:])     # speeds where a downshift happens
+    rev = kcar.engine.rev_limit_rpm * RPM
+    # gear g brakes from the higher of its downshift speed and the rev limit's speed in
+    # the gear below (the driver shifts down as soon as the lower gear can take it)
+    shifts = [max(down * r / tau[g], rev * r / tau[g - 1]) for g in range(1, tau.size)]
 
     def gear(v):
-        for g in range(tau.size - 1, -1, -1):
-            if v * tau[g] >= down * r:
+        for g in range(tau.size - 1, 0, -1):
+            if v > shifts[g - 1]:
                 return g
         return 0
 

@@ -523,7 +523,9 @@ def test_fco_keeps_limits_speed_and_fuel_accounting(name, kers, rules):
     ch = r.channels
     assert (ch["fuel_mass_flow_fco"].to_numpy() * dt).sum() == pytest.approx(r.fuel_fco,
                                                                               rel=1e-12)
-    engine = np.where(s.kind == KIND_TRACTION, s.engine_force - dep, 0.0)
+    # (a segment that brakes or coasts onto the envelope but is slowed by the resistances
+    # more than it needs keeps the little engine force it burns for: not a KERS segment)
+    engine = np.where(s.kind == KIND_TRACTION, s.engine_force - dep, s.engine_force)
     torque = engine * s.torque_per_force
     np.testing.assert_allclose(ch["engine_torque_fco"].to_numpy(), torque, rtol=1e-9, atol=1e-9)
     flow = reference_flow(problem.car_k, ch["engine_speed"].to_numpy(), torque, b.force > 0.0)
