@@ -54,6 +54,7 @@ sys.path.insert(0, str(ROOT / "tests"))
 
 from cli_harness import (Case, dotted, dump_toml, numeric_leaves, print_summary,  # noqa: E402
                          run_case, with_value)
+from hybridlap.validation import RANGES  # noqa: E402
 
 DATABASE = ROOT.parent / "shared" / "data" / "racetrack-database"
 FAST = ["--step", "5", "--no-plots"]
@@ -82,8 +83,9 @@ def mutations(value):
             ("x1e-6", value * 1e-6 if value else 1e-9, False)]
 
 
-NO_LIMIT = {"release_limit_kj", "recovery_limit_kj", "store_window_kj"}
-"""Fields whose inf means "no limit" (hybridlap.validation): inf is a valid value there."""
+NO_LIMIT = {name for name, rng in RANGES["Rules"].items() if rng.infinite}
+"""The rules' top-level fields whose inf means "no limit" (hybridlap.validation): inf is a
+valid value there."""
 
 
 def file_cases(klass: str, data: dict, filename: str, argv: list[str],
@@ -93,7 +95,7 @@ def file_cases(klass: str, data: dict, filename: str, argv: list[str],
         if dotted(path) in skip:
             continue
         for label, new, fail in mutations(value):
-            if label == "inf" and path[-1] in NO_LIMIT:
+            if label == "inf" and len(path) == 1 and path[0] in NO_LIMIT:
                 fail = False
             text = dump_toml(with_value(data, path, new))
             cases.append(Case(klass, f"{dotted(path)} = {label}", argv, {filename: text},

@@ -27,14 +27,15 @@ from importlib import resources
 from hypothesis import strategies as st
 
 from cli_harness import Case, dotted, dump_toml, numeric_leaves, with_value
+from hybridlap.validation import RANGES
 
 FAST = ["--step", "5", "--no-plots"]
 TRACK = ["--track", "oval"]
 TIMEOUT = 30.0
 """Time bound of one fuzz case [s]: a valid run on the oval takes well under 2 s."""
 
-NO_LIMIT = {"release_limit_kj", "recovery_limit_kj", "store_window_kj"}
-"""Fields whose inf means "no limit" (hybridlap.validation)."""
+NO_LIMIT = {name for name, rng in RANGES["Rules"].items() if rng.infinite}
+"""The rules' top-level fields whose inf means "no limit" (hybridlap.validation)."""
 
 
 def _preset(package: str, name: str) -> dict:
@@ -138,7 +139,7 @@ def file_mutation(draw, kinds=tuple(FILE_KINDS)):
     path, value = draw(st.sampled_from(leaves))
     if how == "value":
         new, invalid = draw(number_mutation(value))
-        if invalid and path[-1] in NO_LIMIT and new == math.inf:
+        if invalid and len(path) == 1 and path[0] in NO_LIMIT and new == math.inf:
             invalid = False
         mutated = with_value(data, path, new)
         label = f"{dotted(path)} = {new!r}"[:120]

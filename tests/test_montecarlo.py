@@ -354,7 +354,7 @@ def test_race_monte_carlo_on_the_command_line(tmp_path, capsys):
     (["--monte-carlo", "10", "--strategy", "all"], "not with --strategy all"),
     (["--monte-carlo", "0"], "option --monte-carlo: monte_carlo: 0: must be an integer >= 1"),
     (["--monte-carlo", "10", "--serial", "--set", "monte_carlo.sc_lap_factor=0.5"],
-     "option --set: monte_carlo.sc_lap_factor: 0.5: Input should be greater than or equal to 1"),
+     "option --set: monte_carlo.sc_lap_factor: 0.5: outside the range 1 to 3"),
     (["--monte-carlo", "10", "--serial", "--workers", "2"], "option --workers"),
     (["--monte-carlo", "10", "--serial", "--mc-strategy", "x"], "option --mc-strategy"),
 ])

@@ -194,7 +194,7 @@ BAD_RULES = {
     "season before the set": (RULES_2014.replace("season = 2014", "season = 2011"),
                               ["season", "2011", "2014-2025"]),
     "negative race fuel": (RULES_2014.replace("2014 = 100.0,", "2014 = -100.0,"),
-                           ["race_fuel_kg.2014", "-100", "within 1..300 kg"]),
+                           ["race_fuel_kg.2014", "-100", "outside the range 1 to 300 kg"]),
     "season key not a year": (RULES_2014.replace("2017 = 105.0", "later = 105.0"),
                               ["race_fuel_kg.later", "season"]),
     "seasonal value without a season": (RULES_2014.replace("season = 2014 ", "# season "),

@@ -9,7 +9,8 @@ import pytest
 import hybridlap.kers.model  # noqa: F401  (registers the KERS and rules models)
 import hybridlap.race.settings  # noqa: F401
 import hybridlap.vehicle.model  # noqa: F401
-from hybridlap.config import StrictModel
+import hybridlap.race.montecarlo_settings  # noqa: F401
+from hybridlap.config import StrictModel, field_ranges
 from hybridlap.validation import RANGES, ranges_markdown
 
 DOCS = Path(__file__).resolve().parents[1] / "docs" / "ranges.md"
@@ -27,12 +28,18 @@ def _models(cls):
 
 
 def numeric_fields_without_a_range() -> list[str]:
+    """Every numeric field of a parameter model without a row in the table the model is
+    checked against (:func:`hybridlap.config.field_ranges`: its own, or its alias's, as
+    ``[tyre.front]`` takes ``[tyre]``'s). A private base (``_FlowLimit``) is never validated
+    itself; its fields are checked as its subclasses'."""
     missing = []
     for model in set(_models(StrictModel)):
+        if model.__name__.startswith("_"):
+            continue
         for name, field in model.model_fields.items():
             kind = str(field.annotation)
             if ("float" in kind or "int" in kind) and "bool" not in kind \
-                    and name not in RANGES.get(model.__name__, {}):
+                    and name not in field_ranges(model):
                 missing.append(f"{model.__name__}.{name}")
     return sorted(missing)
 
@@ -43,14 +50,10 @@ def test_the_2009_models_have_a_range_for_every_number():
     it gained the power units' fields since)."""
     issue14 = {"Mass", "Geometry", "Aero", "Tyre", "Inertia", "Engine", "Gearbox", "Brakes",
                "Motor", "Controller", "Supercapacitor", "ElectricLayout", "RaceSettings"}
-    missing = [f for f in numeric_fields_without_a_range()
-               if f.split(".")[0] in issue14 and f != "Engine.fuel_lower_heating_value_mjkg"]
+    missing = [f for f in numeric_fields_without_a_range() if f.split(".")[0] in issue14]
     assert not missing, missing
 
 
-@pytest.mark.xfail(strict=True, reason="open (issue 14): the power units' and the Monte "
-                   "Carlo settings' numeric fields (59 at the merge) have no range yet; "
-                   "their own validators check signs and windows")
 def test_every_numeric_field_has_a_range():
     missing = numeric_fields_without_a_range()
     assert not missing, f"{len(missing)} fields without a range: {missing}"

@@ -26,7 +26,8 @@ ModelT = TypeVar("ModelT", bound=BaseModel)
 
 def _field_kind(annotation) -> tuple[str, bool]:
     """(kind, optional) of a field's annotation: ``number``, ``integer``, ``numbers`` (a
-    list of numbers), ``table`` (a list of lists of numbers), ``bool``, ``text`` or ``other``."""
+    list or tuple of numbers), ``integers`` (a tuple of whole numbers), ``table`` (a list of
+    lists of numbers), ``bool``, ``text`` or ``other``."""
     optional = False
     origin = typing.get_origin(annotation)
     if origin in (typing.Union, types.UnionType):
@@ -49,6 +50,12 @@ def _field_kind(annotation) -> tuple[str, bool]:
             return "numbers", optional
         if typing.get_origin(inner) is list and typing.get_args(inner) == (float,):
             return "table", optional
+    if origin is tuple:         # tuple[float, ...], tuple[int, int]: a list in the file
+        items = [a for a in typing.get_args(annotation) if a is not Ellipsis]
+        if items and all(a is float for a in items):
+            return "numbers", optional
+        if items and all(a is int for a in items):
+            return "integers", optional
     return "other", optional
 
 
@@ -63,6 +70,16 @@ def _kinds(cls) -> dict[str, tuple[str, bool]]:
 def field_ranges(cls) -> dict:
     """The ranges of ``cls``'s fields (:data:`hybridlap.validation.RANGES`)."""
     return RANGES.get(MODEL_ALIASES.get(cls.__name__, cls.__name__), {})
+
+
+def _check_number(path: tuple, value, rng, whole: bool = False) -> None:
+    """A :class:`FieldProblem` at ``path`` unless ``value`` is a finite number in ``rng``
+    (and an ``int`` when ``whole``)."""
+    problem = number_problem(value, rng)
+    if problem is None and whole and not isinstance(value, int):
+        problem = "must be a whole number"
+    if problem:
+        raise FieldProblem(path, value, problem)
 
 
 def strict_fields(cls, data):
@@ -81,12 +98,8 @@ def strict_fields(cls, data):
         kind, _ = kinds[name]
         rng = ranges.get(name)
         if kind in ("number", "integer"):
-            problem = number_problem(value, rng)
-            if problem is None and kind == "integer" and not isinstance(value, int):
-                problem = "must be a whole number"
-            if problem:
-                raise FieldProblem((name,), value, problem)
-        elif kind in ("numbers", "table"):
+            _check_number((name,), value, rng, kind == "integer")
+        elif kind in ("numbers", "integers", "table"):
             if not isinstance(value, (list, tuple)):
                 raise FieldProblem((name,), value, "must be a list of numbers")
             for i, item in enumerate(value):
@@ -94,13 +107,9 @@ def strict_fields(cls, data):
                     if not isinstance(item, (list, tuple)):
                         raise FieldProblem((name, i), item, "must be a list of numbers (a row)")
                     for j, cell in enumerate(item):
-                        problem = number_problem(cell, rng)
-                        if problem:
-                            raise FieldProblem((name, i, j), cell, problem)
+                        _check_number((name, i, j), cell, rng)
                 else:
-                    problem = number_problem(item, rng)
-                    if problem:
-                        raise FieldProblem((name, i), item, problem)
+                    _check_number((name, i), item, rng, kind == "integers")
         elif kind == "bool" and not isinstance(value, bool):
             raise FieldProblem((name,), value, "must be true or false")
         elif kind == "text" and not isinstance(value, str):

@@ -44,11 +44,11 @@ from __future__ import annotations
 import math
 import numbers
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from .exceptions import ConfigError, HybridlapInputError, input_error
 
-__all__ = ["Range", "RANGES", "OPTION_RANGES", "Ceiling", "CEILINGS", "check_value",
+__all__ = ["Range", "RANGES", "OPTION_RANGES", "FISK", "Ceiling", "CEILINGS", "check_value",
            "check_option", "check_size", "parse_number", "number_problem", "range_problem",
            "ranges_markdown", "MODEL_ALIASES"]
 
@@ -107,6 +107,26 @@ MU = _r(0.3, 4.0, "", "tyre friction coefficient: 0.3 (wet, worn) to 4 (a dragst
 EFFICIENCY = _r(0.5, 1.0, "", "a machine or transmission efficiency", low_open=False)
 SOC = _r(0.0, 1.0, "", "state of charge: empty 0 to full 1")
 RPM_TABLE = _r(0.0, 30000.0, "rpm", "engine speeds of racing engines (F1 2009: 18,000 rpm)")
+PROBABILITY = _r(0.0, 1.0, "", "a probability")
+AERO_BALANCE = _r(0.2, 0.8, "", "share of the downforce on the front axle")
+AERO_SPEED = _r(0, 500, "km/h", "speeds of the aero table")
+LIFT_AREA = _r(-1.0, 12.0, "m2", "downforce area Cl*A: F1 2009 ~4.4 m2, a 2017-2021 car ~5.5 m2 "
+               "(Toet, Aeronautical Journal 117, 2013), f1-2026 up to 8.1; < 0 lifts")
+DRAG_AREA = _r(0.0, 3.0, "m2", "drag area Cd*A: F1 0.8-1.6 m2; 0 for closed-form checks")
+FUEL_LHV = _r(15.0, 60.0, "MJ/kg", "fuels from methanol (20) to hydrogen-rich blends; "
+              "petrol 43-44")
+ENGINE_RPM_LIMIT = _r(3000, 25000, "rpm", "racing engines rev to 18,000-20,000 rpm")
+SEASON = _r(1950, 2100, "", "an F1 season: the championship began in 1950; the built-in "
+            "rule sets reach 2030", integer=True)
+FISK_C = _r(1.0, 100.0, "", "shape c of the pit-stop draw: > 1 for a finite mean "
+            "(Heilmeier et al.'s fit: 2.414); at 100 the draw is almost constant",
+            low_open=True)
+FISK_LOC = _r(-60.0, 60.0, "s", "location of the pit-stop draw (Heilmeier et al.'s fit: "
+              "-0.153 s)", low_open=True, high_open=True)
+FISK_SCALE = _r(0.0, 60.0, "s", "scale of the pit-stop draw (Heilmeier et al.'s fit: 0.737 s)",
+                low_open=True, high_open=True)
+FISK = (FISK_C, FISK_LOC, FISK_SCALE)
+"""The ranges of the elements [c, loc, scale] of ``MonteCarloSettings.pit_stop_fisk``."""
 
 RANGES: dict[str, dict[str, Range]] = {
     # ---------------------------------------------------------------- car (vehicle/model.py)
@@ -131,13 +151,18 @@ RANGES: dict[str, dict[str, Range]] = {
     "Aero": {
         "air_density_kgm3": _r(0.7, 1.4, "kg/m3", "air at the circuits: Mexico City's "
                                "2,240 m ~0.95, sea level in the cold ~1.3 (ISO 2533)"),
-        "front_balance": _r(0.2, 0.8, "", "share of the downforce on the front axle"),
-        "speed_kmh": _r(0, 500, "km/h", "speeds of the aero table"),
-        "lift_area_m2": _r(-1.0, 12.0, "m2", "downforce area Cl*A: F1 2009 ~4.4 m2, a 2017-2021 "
-                           "car ~5.5 m2 (Toet, Aeronautical Journal 117, 2013), f1-2026 up "
-                           "to 8.1; < 0 lifts"),
-        "drag_area_m2": _r(0.0, 3.0, "m2", "drag area Cd*A: F1 0.8-1.6 m2; 0 for closed-form "
-                           "checks"),
+        "front_balance": AERO_BALANCE,
+        "speed_kmh": AERO_SPEED,
+        "lift_area_m2": LIFT_AREA,
+        "drag_area_m2": DRAG_AREA,
+    },
+    "StraightModeAero": {       # [aero.straight_mode]: the 2026 low-drag set, as [aero]
+        "front_balance": AERO_BALANCE,
+        "speed_kmh": AERO_SPEED,
+        "lift_area_m2": LIFT_AREA,
+        "drag_area_m2": DRAG_AREA,
+        "switch_time_s": _r(0.0, 1.0, "s", "time the wings take to change mode: the DRS "
+                            "flap's at most 0.4 s (TR 2025 art. 3.10.10(g)); f1-2026 0.4 s"),
     },
     "Tyre": {
         "mu_lateral": MU, "mu_traction": MU, "mu_braking": MU,
@@ -158,8 +183,7 @@ RANGES: dict[str, dict[str, Range]] = {
                                    "(Heywood 1988 ch. 5)"),
         "friction_torque_nm": _r(0.0, 300.0, "N m", "friction torque at rest"),
         "friction_torque_per_krpm_nm": _r(0.0, 30.0, "N m", "friction torque per 1000 rpm"),
-        "lower_heating_value_mjkg": _r(15.0, 60.0, "MJ/kg", "fuels from methanol (20) to "
-                                       "hydrogen-rich blends; petrol 43-44"),
+        "lower_heating_value_mjkg": FUEL_LHV,
         "overrun_fuel_flow_gs": _r(0.0, 20.0, "g/s", "fuel flow on the overrun"),
     },
     "FlowTableFuelMap": {
@@ -170,11 +194,14 @@ RANGES: dict[str, dict[str, Range]] = {
         "overrun_fuel_flow_gs": _r(0.0, 20.0, "g/s", "fuel flow on the overrun"),
     },
     "Engine": {
-        "rev_limit_rpm": _r(3000, 25000, "rpm", "racing engines rev to 18,000-20,000 rpm"),
+        "rev_limit_rpm": ENGINE_RPM_LIMIT,
         "launch_rpm": _r(500, 25000, "rpm", "clutch-slip launch speed"),
         "speed_rpm": RPM_TABLE,
         "full_load_torque_nm": _r(0.0, 2000.0, "N m", "engine torque: an F1 V8 ~300 N m"),
         "braking_torque_nm": _r(0.0, 500.0, "N m", "engine-braking torque (a magnitude)"),
+        "fuel_lower_heating_value_mjkg": replace(
+            FUEL_LHV, why="the fuel's, as the fuel map's lower_heating_value_mjkg: "
+            "methanol 20, petrol 43-44 (f1-2019, f1-2026: 43)"),
     },
     "Gearbox": {
         "ratios": _r(0.1, 20.0, "", "gear ratios (f1-2026's top gear 0.2)"),
@@ -197,6 +224,18 @@ RANGES: dict[str, dict[str, Range]] = {
         "piston_area_front_m2": _r(1e-4, 2e-2, "m2", "caliper piston area, one side"),
         "piston_area_rear_m2": _r(1e-4, 2e-2, "m2", "caliper piston area, one side"),
     },
+    "Mguh": {
+        "harvest_share": _r(0.0, 0.5, "", "MGU-H electrical power over the engine's brake "
+                            "power: f1-2019 0.08 (44 kW of 549 kW); the exhaust of a 46 % "
+                            "engine carries about 0.5-0.6 of its brake power (the other "
+                            "1/0.46 - 1 = 1.17 is shared with the cooling) and the turbine "
+                            "drives the compressor too"),
+        "max_power_kw": _r(1, 1000, "kW", "MGU-H machine rating, not limited by the rules "
+                           "(f1-2019: 90 kW); as the MGU-K's machine power"),
+        "max_speed_rpm": _r(10000, 300000, "rpm", "turbocharger shaft speed: 125,000 rpm at "
+                            "most in 2014-2025 (TR 2014 art. 5.1); small road turbochargers "
+                            "reach ~250,000 rpm"),
+    },
     # ---------------------------------------------------------------- KERS (kers/model.py)
     "SpeedPowerCap": {
         "speed_kmh": _r(0, 500, "km/h", "speeds of the power cap"),
@@ -212,6 +251,62 @@ RANGES: dict[str, dict[str, Range]] = {
         "store_window_kj": _r(1, 50000, "kJ", "store state-of-charge window", infinite=True),
         "motor_torque_limit_nm": _r(1, 10000, "N m", "the rules' MGU-K torque limit (inf: none)",
                                     infinite=True),
+        "electrical_to_mechanical": _r(0.5, 1.0, "", "the rules' fixed factor from the ERS-K's "
+                                       "electrical to its mechanical power, an efficiency: "
+                                       "0.97 in 2026 (C5.2.21)"),
+        "overtake_extra_recovery_kj": _r(0, 50000, "kJ", "recovery allowed on top with "
+                                         "Overtake: 500 kJ in 2026; as recovery_limit_kj"),
+        "rev_limit_rpm": replace(ENGINE_RPM_LIMIT, why="the rules' engine speed limit: "
+                                 "18,000 rpm in 2009, 15,000 rpm from 2014 (inf: none)",
+                                 infinite=True),
+        "race_fuel_kg": _r(1, 300, "kg", "fuel a race may use: 100-110 kg in 2014-2025 (FIA "
+                           "SR); as Mass.fuel_tank_kg (each season of a table too)"),
+        "minimum_mass_kg": _r(300, 1500, "kg", "car with driver, without fuel: 605 kg (2009) "
+                              "to 800 kg (2025); as Mass.car_with_driver_kg (each season too)"),
+        "season": SEASON,
+        "seasons": SEASON,
+    },
+    "FuelMassFlowLimit": {      # [fuel_mass_flow_limit]: slope * rpm + offset, at most max
+        "max_kgh": _r(1, 1000, "kg/h", "fuel mass flow limit: 100 kg/h in 2014-2025 (TR art. "
+                      "5.1); a 2009 V8 burns ~160 kg/h (45 g/s) at full load"),
+        "below_rpm": _r(1000, 25000, "rpm", "engine speed from which the maximum holds: "
+                        "10,500 rpm in 2014-2026; within a racing engine's speeds"),
+        "slope_kgh_per_rpm": _r(0, 0.1, "kg/h/rpm", "rise of the limit with engine speed: "
+                                "0.009 in 2014-2025 (the 100 kg/h at 10,500 rpm); 0.1 "
+                                "reaches 1000 kg/h by 10,000 rpm"),
+        "offset_kgh": _r(0, 1000, "kg/h", "the limit at 0 rpm: 5.5 kg/h in 2014-2025; > 0 so "
+                         "that the engine can idle", low_open=True),
+    },
+    "FuelEnergyFlowLimit": {    # [fuel_energy_flow_limit]: the same in fuel energy
+        "max_mjh": _r(40, 45000, "MJ/h", "fuel energy flow limit: 3000 MJ/h in 2026 (C5.2.3), "
+                      "~70 kg/h of 43 MJ/kg fuel; the mass flow range times petrol's 43 MJ/kg"),
+        "below_rpm": _r(1000, 25000, "rpm", "engine speed from which the maximum holds: "
+                        "10,500 rpm in 2014-2026; within a racing engine's speeds"),
+        "slope_mjh_per_rpm": _r(0, 5, "MJ/h/rpm", "rise of the limit with engine speed: 0.27 "
+                                "in 2026 (C5.2.4); the mass flow's 0.1 times 43 MJ/kg, "
+                                "rounded up"),
+        "offset_mjh": _r(0, 45000, "MJ/h", "the limit at 0 rpm: 165 MJ/h in 2026; > 0 so that "
+                         "the engine can idle", low_open=True),
+    },
+    "StraightModeRule": {       # [straight_mode]: the zones of a circuit without its own
+        "zone_max_curvature_1pm": _r(0, 0.02, "1/m", "curvature up to which a stretch counts "
+                                     "as straight: fia-2026 0.0025 (radius 400 m); 0.02 is a "
+                                     "50 m radius, a corner", low_open=True),
+        "zone_min_length_m": _r(10, 5000, "m", "shortest zone: fia-2026 250 m; the longest "
+                                "straights of the calendar are ~2 km (Baku)"),
+    },
+    "PowerReductionLimits": {   # [power_reduction]: 2026 C5.12, an option
+        "rate_kw_per_s": _r(1, 10000, "kW/s", "fastest fall of the power demand: 50-100 kW/s "
+                            "(C5.12.6); 10,000 kW/s takes 350 kW away in 35 ms"),
+        "total_kw": _r(1, 2000, "kW", "largest total reduction: 600 kW (C5.12.6); a whole 2026 "
+                       "power unit (~400 kW engine and 350 kW ERS-K) is under 1000 kW"),
+        "ers_power_floor_kw": _r(-1000, 0, "kW", "lowest ERS-K electrical power while "
+                                 "reducing: -250 kW (C5.12.6); the rules' power limits are at "
+                                 "most 1000 kW"),
+        "full_throttle_step_kw": _r(1, 2000, "kW", "largest reduction at the start of full "
+                                    "throttle: 150 kW (C5.12.4), as total_kw (inf: none)",
+                                    infinite=True),
+        "full_throttle_hold_s": _r(0, 10, "s", "how long that step is held: 1 s (C5.12.4)"),
     },
     "EfficiencyMap": {
         "speed_rpm": _r(0, 200000, "rpm", "motor speeds of the efficiency map"),
@@ -234,6 +329,19 @@ RANGES: dict[str, dict[str, Range]] = {
         "voltage_max_v": _r(10, 2000, "V", "pack voltage"),
         "voltage_min_v": _r(1, 2000, "V", "pack voltage at the bottom of the window"),
         "internal_resistance_ohm": _r(0.0, 10.0, "ohm", "internal resistance"),
+        "initial_soc": SOC,
+    },
+    "Battery": {
+        "usable_energy_kj": _r(10, 200000, "kJ", "usable window: the 2014-2026 ES 4 MJ (sized "
+                               "to the rules' window); a Formula E pack's ~50 kWh is 180 MJ"),
+        "open_circuit_voltage_full_v": _r(10, 2000, "V", "pack voltage, full: mguk-2019 800 V, "
+                                          "mguk-2026 900 V (~200-225 cells of 4 V); as the "
+                                          "supercapacitor's"),
+        "open_circuit_voltage_empty_v": _r(10, 2000, "V", "pack voltage at the bottom of the "
+                                           "window: 700-790 V (3.5 V a cell)"),
+        "internal_resistance_ohm": _r(0.0, 1.0, "ohm", "internal resistance: 0.05-0.10 ohm "
+                                      "(~0.5 mohm a cell); at 1 ohm a 120 kW, 800 V pack "
+                                      "loses ~20 % (I^2 R, I = 150 A)"),
         "initial_soc": SOC,
     },
     "ElectricLayout": {
@@ -276,6 +384,42 @@ RANGES: dict[str, dict[str, Range]] = {
         "tyre_change_s": _r(0, 120, "s", "stationary time of a tyre change"),
         "stop_allowance_s": _r(0, 120, "s", "jacks and release"),
         "pit_speed_kmh": _r(20, 200, "km/h", "pit-lane speed limit (80-100 km/h)"),
+    },
+    "MonteCarloSettings": {     # [monte_carlo]; the defaults' sources: race/montecarlo_settings.py
+        "sc_probability_start_lap": replace(PROBABILITY, why="P(an SC starts on lap 1): "
+                                            "0.258 (Heilmeier et al., Appl. Sci. 10, 4229, "
+                                            "2020)"),
+        "sc_probability_racing_lap": replace(PROBABILITY, why="P(an SC starts on a later lap): "
+                                             "0.0078 (Heilmeier et al. 2020)"),
+        "sc_length_probabilities": replace(PROBABILITY, why="P(an SC lasts 1, 2, ... laps), "
+                                           "each; they sum to 1"),
+        "vsc_probability_start_lap": replace(PROBABILITY, why="P(a VSC starts on lap 1): "
+                                             "0.0057"),
+        "vsc_probability_racing_lap": replace(PROBABILITY, why="P(a VSC starts on a later "
+                                              "lap): 0.0057"),
+        "vsc_length_probabilities": replace(PROBABILITY, why="P(a VSC lasts 1, 2, ... laps), "
+                                            "each; they sum to 1"),
+        "sc_lap_factor": _r(1, 3, "", "slowest lap under the SC over the flying lap: 1.6 "
+                            "(TUMFTM race-simulation, Catalunya 2019: ~+60 %); never faster "
+                            "than green, 3 takes a 90 s lap to 4.5 min"),
+        "vsc_lap_factor": _r(1, 3, "", "the same under a VSC: 1.4 (~+40 %)"),
+        "sc_pit_loss_factor": _r(0, 1, "", "pit loss under the SC over green: 0.414 "
+                                 "(Catalunya 2019); the field slows, so a stop costs less"),
+        "vsc_pit_loss_factor": _r(0, 1, "", "pit loss under a VSC over green: 0.527"),
+        "sc_fuel_factor": _r(0, 1, "", "fuel of a lap under the SC over a green lap's: 0.25"),
+        "vsc_fuel_factor": _r(0, 1, "", "fuel of a lap under a VSC over a green lap's: 0.5"),
+        "lap_time_sigma_s": _r(0, 10, "s", "standard deviation of a green lap's time: 0.625 s, "
+                               "Heilmeier et al.'s average driver; 10 s is ~10 % of a lap"),
+        "pit_stop_fisk": _r(-60, 100, "", "[c, loc s, scale s] of the pit-stop draw, each: c "
+                            "> 1 to 100, loc -60 to 60 s, scale > 0 to 60 s (each checked "
+                            "too); Heilmeier et al.'s fit 2.414, -0.153, 0.737"),
+        "failure_probability": replace(PROBABILITY, why="P(the car fails in a race): 0.04-0.23 "
+                                       "for 2014-2019 teams; 0 by default"),
+        "sc_gap_s": _r(0, 5, "s", "gap per place behind the SC when it ends: 0.8 s (TUMFTM "
+                       "race-simulation); the sporting rules' ten car lengths are ~1.5 s at "
+                       "SC pace"),
+        "react_within_laps": _r(0, 500, "", "laps before a planned stop within which the car "
+                                "pits under the SC; at most a race's 500 laps", integer=True),
     },
     # ---------------------------------------------------------------- tracks (track/*.py)
     "TrackFile": {

@@ -44,6 +44,7 @@ import numpy as np
 
 from ..config import FieldProblem, StrictModel, locate, preset_names, read_toml, validate
 from ..exceptions import VehicleError
+from ..validation import RANGES, number_problem
 
 Positive = Field(gt=0.0)
 Efficiency = Field(gt=0.0, le=1.0)
@@ -169,22 +170,20 @@ SeasonValue = Union[float, dict[str, float]]
 valid from that season on (``{ 2014 = 100.0, 2017 = 105.0 }``)."""
 
 
-SEASON_RANGES = {
-    "race_fuel_kg": (1.0, 300.0, "kg"),        # 100-110 kg in 2014-2025 (FIA SR)
-    "minimum_mass_kg": (300.0, 1500.0, "kg"),  # 605 kg (2009) to 800 kg (2025)
-}
-"""Ranges of the per-season rule values [kg]."""
+SEASON_RANGES = {name: RANGES["Rules"][name] for name in ("race_fuel_kg", "minimum_mass_kg")}
+"""Ranges of the per-season rule values, those of :data:`hybridlap.validation.RANGES`
+``["Rules"]``: a number or every season of a table must lie within them."""
 
 
 def _season_table(name: str, value) -> None:
     """Check a season value: a number, or a table with season keys (4-digit years), each
     a finite number within the field's range (:data:`SEASON_RANGES`)."""
-    low, high, unit = SEASON_RANGES.get(name, (0.0, math.inf, ""))
+    rng = SEASON_RANGES.get(name)
 
     def check(path, v):
-        if not (isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
-                and low <= v <= high):
-            raise FieldProblem(path, v, f"must be a number within {low:g}..{high:g} {unit}")
+        problem = number_problem(v, rng)
+        if problem:
+            raise FieldProblem(path, v, problem)
 
     if not isinstance(value, dict):
         check((), value)         # the path is below the field the validator checks

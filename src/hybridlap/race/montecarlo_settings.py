@@ -72,6 +72,7 @@ import math
 from pydantic import Field, model_validator
 
 from ..config import StrictModel
+from ..validation import FISK, number_problem
 
 __all__ = ["MonteCarloSettings", "SC_LENGTHS", "VSC_LENGTHS", "fisk_mean"]
 
@@ -132,14 +133,10 @@ class MonteCarloSettings(StrictModel):
             if len(f) != 3:
                 raise FieldProblem(("pit_stop_fisk",), list(f),
                                    "must be [c, loc_s, scale_s] or [] for none")
-            c, loc, scale = f
-            if not (math.isfinite(c) and c > 1.0):
-                raise FieldProblem(("pit_stop_fisk", 0), c,
-                                   "the shape c must be > 1 (a finite mean)")
-            if not (math.isfinite(loc) and abs(loc) < 60.0):
-                raise FieldProblem(("pit_stop_fisk", 1), loc, "must be within -60..60 s")
-            if not (math.isfinite(scale) and 0.0 < scale < 60.0):
-                raise FieldProblem(("pit_stop_fisk", 2), scale, "must be within 0..60 s")
+            for i, (x, rng) in enumerate(zip(f, FISK)):     # c, loc [s], scale [s]
+                problem = number_problem(x, rng)
+                if problem:
+                    raise FieldProblem(("pit_stop_fisk", i), x, problem)
         return self
 
     @property
