@@ -9,8 +9,9 @@ option, a ``--set`` value or an API argument, passes the same three checks:
    :func:`parse_number`, which accepts only plain decimal numbers (no ``1_000``, no
    ``0x10``, no ``nan``).
 2. **Finite.** NaN and ±inf are errors, except in the few fields whose range says
-   ``inf`` means "no limit" (``Rules.release_limit_kj``, ``Rules.recovery_limit_kj``,
-   ``Rules.store_window_kj``).
+   ``inf`` means "no limit" (the rules' ``release_limit_kj``, ``recovery_limit_kj``,
+   ``store_window_kj``, ``motor_torque_limit_nm``, ``rev_limit_rpm`` and
+   ``power_reduction.full_throttle_step_kw``).
 3. **A documented physical range** (:data:`RANGES` for the parameter files,
    :data:`OPTION_RANGES` for options and API arguments). Outside it the error is one
    line naming the file, the field, the value and the range, for example::
@@ -226,10 +227,9 @@ RANGES: dict[str, dict[str, Range]] = {
     },
     "Mguh": {
         "harvest_share": _r(0.0, 0.5, "", "MGU-H electrical power over the engine's brake "
-                            "power: f1-2019 0.08 (44 kW of 549 kW); the exhaust of a 46 % "
-                            "engine carries about 0.5-0.6 of its brake power (the other "
-                            "1/0.46 - 1 = 1.17 is shared with the cooling) and the turbine "
-                            "drives the compressor too"),
+                            "power: f1-2019 0.08 (44 kW of 549 kW); a 46 % engine loses 1.17 "
+                            "times its brake power, about half of it in the exhaust, whose "
+                            "turbine drives the compressor too"),
         "max_power_kw": _r(1, 1000, "kW", "MGU-H machine rating, not limited by the rules "
                            "(f1-2019: 90 kW); as the MGU-K's machine power"),
         "max_speed_rpm": _r(10000, 300000, "rpm", "turbocharger shaft speed: 125,000 rpm at "
@@ -267,8 +267,8 @@ RANGES: dict[str, dict[str, Range]] = {
         "seasons": SEASON,
     },
     "FuelMassFlowLimit": {      # [fuel_mass_flow_limit]: slope * rpm + offset, at most max
-        "max_kgh": _r(1, 1000, "kg/h", "fuel mass flow limit: 100 kg/h in 2014-2025 (TR art. "
-                      "5.1); a 2009 V8 burns ~160 kg/h (45 g/s) at full load"),
+        "max_kgh": _r(1, 1000, "kg/h", "fuel mass flow limit: 100 kg/h in 2014-2025 (FIA TR, "
+                      "fia-2014.toml); a 2009 V8 burns ~160 kg/h (45 g/s) at full load"),
         "below_rpm": _r(1000, 25000, "rpm", "engine speed from which the maximum holds: "
                         "10,500 rpm in 2014-2026; within a racing engine's speeds"),
         "slope_kgh_per_rpm": _r(0, 0.1, "kg/h/rpm", "rise of the limit with engine speed: "
@@ -293,7 +293,7 @@ RANGES: dict[str, dict[str, Range]] = {
                                      "as straight: fia-2026 0.0025 (radius 400 m); 0.02 is a "
                                      "50 m radius, a corner", low_open=True),
         "zone_min_length_m": _r(10, 5000, "m", "shortest zone: fia-2026 250 m; the longest "
-                                "straights of the calendar are ~2 km (Baku)"),
+                                "straights of the calendar are ~2.2 km (Baku)"),
     },
     "PowerReductionLimits": {   # [power_reduction]: 2026 C5.12, an option
         "rate_kw_per_s": _r(1, 10000, "kW/s", "fastest fall of the power demand: 50-100 kW/s "
@@ -416,8 +416,8 @@ RANGES: dict[str, dict[str, Range]] = {
         "failure_probability": replace(PROBABILITY, why="P(the car fails in a race): 0.04-0.23 "
                                        "for 2014-2019 teams; 0 by default"),
         "sc_gap_s": _r(0, 5, "s", "gap per place behind the SC when it ends: 0.8 s (TUMFTM "
-                       "race-simulation); the sporting rules' ten car lengths are ~1.5 s at "
-                       "SC pace"),
+                       "race-simulation); the sporting rules' ten car lengths are ~1-1.5 s "
+                       "at SC pace"),
         "react_within_laps": _r(0, 500, "", "laps before a planned stop within which the car "
                                 "pits under the SC; at most a race's 500 laps", integer=True),
     },
