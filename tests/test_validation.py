@@ -219,3 +219,16 @@ def test_race_settings_outside_a_new_range_are_one_line_exit_2_errors(tmp_path, 
     path = tmp_path / "race.toml"
     path.write_text(f"[monte_carlo]\n{table}\n", encoding="utf-8")
     _one_line_exit_2(MC_RACE + ["--settings", str(path)], tmp_path, f"{path}: {named}: {within}")
+
+
+def test_react_sc_takes_the_range_of_react_within_laps(tmp_path):
+    """``--react-sc K`` is the settings' react_within_laps by another name: the same range,
+    checked before any work (and by the API's ``react_within_laps``)."""
+    from hybridlap.exceptions import ConfigError
+    from hybridlap.race.montecarlo import react_window
+
+    _one_line_exit_2(MC_RACE + ["--react-sc", "100000"], tmp_path,
+                     "option --react-sc: react_sc: 100000: outside the range 0 to 500")
+    assert react_window(500) == 500
+    with pytest.raises(ConfigError, match=r"react_sc: -1: must be >= 0: outside the range"):
+        react_window(-1)

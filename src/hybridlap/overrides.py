@@ -20,7 +20,7 @@ The value is read as a TOML value (numbers, ``true``, ``[1, 2]``, ``"text"``); a
 bare word that is not TOML is taken as text (``pit_model=approximate``).
 
 The changed set is validated as its file is, with the same one-line errors
-(``option --set: geometry.cg_height_m: -1: Input should be greater than 0``);
+(``option --set: geometry.cg_height_m: -1: outside the range 0.1 to 1.5 m (...)``);
 an unknown key is an error. For the car the change is
 :meth:`hybridlap.Car.with_changes`.
 """

@@ -298,7 +298,11 @@ def _monte_carlo_options(args: argparse.Namespace, strategy: str):
                           "races one KERS strategy; not with --strategy all")
     if args.seed is not None:
         integer_option(args.seed, "seed", 0)
-    react = None if args.react_sc is None else integer_option(args.react_sc, "react-sc", 1)
+    react = None
+    if args.react_sc is not None:
+        from ..race.montecarlo import react_window
+
+        react = react_window(integer_option(args.react_sc, "react-sc", 1))
     scheduler, workers, _ = cluster_options(args, "hybridlap race --monte-carlo")
     from ..cluster import require_parquet
 

@@ -46,6 +46,7 @@ import numpy as np
 import pandas as pd
 
 from ..exceptions import ConfigError, InfeasibleError, input_error
+from ..validation import RANGES, check_value
 from .kernel import C_BURN, C_FUEL, C_TIME
 from .model import RaceModel, Strategy
 from .montecarlo_kernel import N_PARAMS, mc_races
@@ -222,6 +223,14 @@ def _warm_up(shared: _Shared) -> None:
     _run_blocks(one, [0])
 
 
+def react_window(laps) -> int:
+    """``--react-sc K`` (or the API's ``react_within_laps``) as an int within the range of
+    the settings' ``react_within_laps`` (:data:`hybridlap.validation.RANGES`), else a
+    one-line ConfigError naming the option."""
+    return check_value(laps, RANGES["MonteCarloSettings"]["react_within_laps"],
+                       "option --react-sc", "react_sc")
+
+
 class MonteCarloProblem:
     """Strategies to race over random draws (see the module).
 
@@ -255,10 +264,8 @@ class MonteCarloProblem:
                               "needs one label per strategy")
         settings = settings if settings is not None else model.settings.monte_carlo
         if react_within_laps is not None:
-            if int(react_within_laps) != react_within_laps or react_within_laps < 0:
-                raise input_error(ConfigError, "option --react-sc", "react_sc",
-                                  react_within_laps, "must be an integer >= 0")
-            settings = settings.model_copy(update={"react_within_laps": int(react_within_laps)})
+            settings = settings.model_copy(
+                update={"react_within_laps": react_window(react_within_laps)})
         self.settings = settings
         self.green = []          # the green race of each strategy, lap by lap
         self.arrays = self._arrays()
