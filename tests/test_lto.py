@@ -106,7 +106,7 @@ def zone_at(p: LTOProblem, distance: float) -> int:
     """Number of the planning zone that covers the lap distance [m]."""
     i = int(distance / p.track.step)
     for z, s, e in zone_rows(p):
-        if s <= i < e:
+        if s <= i < e or (e <= s and (i >= s or i < e)):
             return z
     raise AssertionError(f"no traction zone at {distance} m")
 
@@ -194,7 +194,7 @@ def test_exact_not_slower_than_every_on_off_deployment(car, tmp_path, layout):
                    workers=1)
     n = track.n_segments
     rows = zone_rows(p)
-    cut = rows[0][1] == 0 and rows[-1][2] == n
+    cut = rows[0][2] <= rows[0][1]          # zone 1 runs over the line
     assert cut == (layout == "triangle")
     segments = np.flatnonzero(p.base.mode != L.MODE_BRAKING)
     k = segments.size
@@ -449,14 +449,19 @@ def test_rules_and_store_respected(problem, name):
 
 
 def test_zone_table_numbering_and_the_cut_zone(problem):
-    """Zones numbered from 1 in lap order; two-straights starts on its main
-    straight, so that zone appears twice: from node 0 and up to the lap end."""
+    """Zones numbered from 1 in lap order from the line; two-straights starts on its
+    main straight, so that straight is one zone, zone 1, from before the line to after
+    it (hybridlap.zone_numbering)."""
     p = problem("two-straights", 2.0)
     rows = zone_rows(p)
+    n = p.track.n_segments
     assert [z for z, _, _ in rows] == list(range(1, len(rows) + 1))
-    assert all(s < e for _, s, e in rows)
-    assert all(a[2] <= b[1] for a, b in zip(rows, rows[1:]))
-    assert rows[0][1] == 0 and rows[-1][2] == p.track.n_segments
+    assert rows[0][2] < rows[0][1]                       # over the line
+    assert all(s < e for _, s, e in rows[1:])
+    assert rows[0][2] <= rows[1][1]
+    assert all(a[2] <= b[1] for a, b in zip(rows[1:], rows[2:]))
+    assert rows[-1][2] <= rows[0][1] < n
+    assert zone_at(p, 0.0) == 1 and zone_at(p, p.track.length - 1.0) == 1
 
 
 # --------------------------------------------------------------------------- 6. bad options

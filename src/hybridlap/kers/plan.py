@@ -6,9 +6,13 @@ energy budget per zone [J, at the rule's release point]. The paper's default
 (SAE 2008-01-2964, "KERS lap") deploys in chosen traction zones from the zone's
 start at maximum power until the zone's share of the lap energy is spent.
 
-Zones for planning are the traction zones of the merged lap without KERS, in
-lap order, numbered from 1. A zone that runs over the start line counts as two
-zones here, because the per-lap release limit starts again at the line.
+Zones for planning are the traction zones of the merged lap without KERS, numbered
+as everywhere else (:mod:`hybridlap.zone_numbering`): from 1 in lap order from the
+line, a zone over the start line being one zone. Such a zone's share is deployed, as
+every zone's, from its start (before the line) at maximum power until spent; the
+kernel books the part after the line under a budget of its own, since the per-lap
+release limit starts again at the line, and :func:`hybridlap.solver.lap.split_at_line`
+fills that budget with what the part before the line did not spend.
 """
 
 from __future__ import annotations
@@ -23,6 +27,7 @@ import pandas as pd
 
 from ..exceptions import ConfigError, HybridlapInputError, input_error
 from ..validation import RANGES, check_size, parse_number, range_problem
+from ..zone_numbering import zone_segments
 
 DEFAULT_PLAN = "longest:3"
 """The deployment plan of a KERS lap unless told otherwise: the three longest traction
@@ -58,6 +63,11 @@ class DeploymentPlan:
         Deploy nothing where the engine alone already saturates the rear tyres
         (except to fill an upshift's torque cut): the exact LTO's within-zone
         choice, so that its plan replays its lap.
+    line_split : tuple of int
+        ``(before, after)``: the budgets of a chosen zone over the start line, its part
+        before the line and its part after, when the zone's energy is still all on
+        ``before``, to be shared by :func:`hybridlap.solver.lap.split_at_line` before
+        the lap is driven; () otherwise.
     """
 
     request: np.ndarray
@@ -68,13 +78,13 @@ class DeploymentPlan:
     shares: tuple[float, ...] = field(default=())
     lift_coast: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int8))
     skip_saturated: bool = False
+    line_split: tuple[int, ...] = field(default=())
 
 
 def traction_zones(zones: pd.DataFrame) -> pd.DataFrame:
-    """The traction zones of a lap's (non-periodic) zone table, numbered from 1."""
-    tz = zones[zones["kind"] == "traction"].reset_index(drop=True)
-    tz.insert(0, "zone", np.arange(1, len(tz) + 1))
-    return tz
+    """The traction zones of a lap's zone table (:func:`hybridlap.zone_numbering.number_zones`),
+    with their numbers."""
+    return zones[zones["kind"] == "traction"].reset_index(drop=True)
 
 
 def no_plan(n: int) -> DeploymentPlan:
@@ -104,7 +114,8 @@ def power_plan(request: np.ndarray, description: str = "per-segment power reques
 
 
 def zone_plan(zones: pd.DataFrame, n: int, zone_numbers: list[int], shares: list[float],
-              lap_energy: float, description: str | None = None) -> DeploymentPlan:
+              lap_energy: float, description: str | None = None,
+              offsets: list[float] | None = None, step: float = 0.0) -> DeploymentPlan:
     """The paper's plan: in each chosen zone, from its start, at maximum power,
     until its share of ``lap_energy`` [J] is spent.
 
@@ -120,6 +131,12 @@ def zone_plan(zones: pd.DataFrame, n: int, zone_numbers: list[int], shares: list
         Share of the lap energy per chosen zone (each ≥ 0, sum ≤ 1).
     lap_energy : float
         The energy to distribute, normally the rules' release limit [J].
+    offsets : list of float, optional
+        Per chosen zone, the distance from its start where deployment begins [m]
+        (default 0), with ``step`` the segment length [m].
+
+    A zone over the start line gets a second budget for its part after the line
+    (:attr:`DeploymentPlan.line_split`).
     """
     if len(zone_numbers) != len(shares):
         raise input_error(ConfigError, "plan", "shares", shares, "need one share per zone")
@@ -128,6 +145,7 @@ def zone_plan(zones: pd.DataFrame, n: int, zone_numbers: list[int], shares: list
     request = np.zeros(n)
     budget_zone = np.full(n, -1, dtype=np.int64)
     budget = np.zeros(len(zone_numbers))
+    split: tuple[int, ...] = ()
     by_number = zones.set_index("zone")
     for j, (z, share) in enumerate(zip(zone_numbers, shares)):
         if z not in by_number.index:
@@ -135,11 +153,18 @@ def zone_plan(zones: pd.DataFrame, n: int, zone_numbers: list[int], shares: list
                               f"no such traction zone (1-{len(zones)})")
         row = by_number.loc[z]
         s, e = int(row["start_index"]), int(row["end_index"])
-        request[s:e] = np.inf
-        budget_zone[s:e] = j
+        segments = zone_segments(s, e, n)
+        skip = 0 if offsets is None else min(int(round(offsets[j] / step)), segments.size)
+        request[segments[skip:]] = np.inf
+        budget_zone[segments] = j
         budget[j] = share * lap_energy
+        if e <= s and e > 0:
+            split = (j, budget.size)
+            budget = np.append(budget, 0.0)
+            budget_zone[:e] = split[1]
     text = description or "zones " + ", ".join(f"{z}:{s:.0%}" for z, s in zip(zone_numbers, shares))
-    return DeploymentPlan(request, budget_zone, budget, text, tuple(zone_numbers), tuple(shares))
+    return DeploymentPlan(request, budget_zone, budget, text, tuple(zone_numbers), tuple(shares),
+                          line_split=split)
 
 
 def longest_zones_plan(zones: pd.DataFrame, n: int, count: int, lap_energy: float) -> DeploymentPlan:

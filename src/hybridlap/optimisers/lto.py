@@ -280,27 +280,12 @@ class LTOProblem:
         t0 = run_clock()
         zt = self.zone_table
         n = self.track.n_segments
-        starts_all = zt["start_index"].to_numpy(np.int64)
-        ends_all = zt["end_index"].to_numpy(np.int64)
-        # each zone's run ends at the apex after its braking zone: the next zone's start
-        stops_all = np.append(starts_all[1:], n).astype(np.int64)
-        # a flying lap's straight cut by the line: the last zone goes on into the first
-        wraps = (len(zt) > 1 and ends_all[-1] == n and starts_all[0] == 0
-                 and self.base.speed[0] < self.base.braking_envelope[0])
-        keep = np.arange(1, len(zt)) if wraps else np.arange(len(zt))
-        starts, ends, stops = starts_all[keep], ends_all[keep], stops_all[keep]
-        fs = np.full(keep.size, -1, dtype=np.int64)
-        fe = np.full(keep.size, -1, dtype=np.int64)
-        fstop = np.full(keep.size, -1, dtype=np.int64)
-        stops = stops.copy()
-        if wraps:
-            stops[-1] = -1
-            fs[-1], fe[-1], fstop[-1] = starts_all[0], ends_all[0], stops_all[0]
+        starts, ends, stops, fs, fe, fstop = zone_runs(zt, n)
         unit = float(self.resolution)
         units_total = int(math.floor(self.lap_energy / unit + 1e-9))
         speeds = self.base.speed[starts].copy()
         a, k = self.arrays, self.smart_arrays
-        nz = keep.size
+        nz = starts.size
         scratch_plan = plan_scratch(n)
         scratch = (lap_buffers(n), kers_buffers(n, 1))
         times = np.zeros((nz, units_total + 1))
@@ -329,15 +314,7 @@ class LTOProblem:
             units = np.zeros(nz, dtype=np.int64)
             predicted = allocate(gain, units_total, units)
             key = tuple(int(u) for u in units)
-            energy = np.zeros(len(zt))
-            for j, z in enumerate(keep):
-                e_total = units[j] * unit
-                if wraps and j == nz - 1:
-                    before = first[j, units[j]]
-                    energy[z] = before
-                    energy[0] = max(e_total - before, 0.0)
-                else:
-                    energy[z] = e_total
+            energy = units * unit
             shares = list(energy / self.lap_energy)
             plan = dataclasses.replace(
                 zone_plan(zt, n, numbers, shares, self.lap_energy, "exact allocation"),
@@ -369,6 +346,27 @@ class LTOProblem:
                        predicted_gain=float(predicted), zone_curves=(times, released))
 
 
+def zone_runs(zones: pd.DataFrame, n: int) -> tuple[np.ndarray, ...]:
+    """The exact method's run of each traction zone of ``zones`` (in their order):
+    ``starts``, ``ends`` (the zone's segments), ``stops`` (the node the run ends at: the
+    next zone's start, the apex after the zone's braking; ``n`` or -1 for the lap's end)
+    and, for the zone over the start line, its part after the line ``follow_start``,
+    ``follow_end`` and that part's ``follow_stop`` (-1 for the other zones)."""
+    starts = zones["start_index"].to_numpy(np.int64).copy()
+    ends = zones["end_index"].to_numpy(np.int64).copy()
+    count = starts.size
+    stops = np.append(starts[1:], n).astype(np.int64)
+    fs = np.full(count, -1, dtype=np.int64)
+    fe = np.full(count, -1, dtype=np.int64)
+    fstop = np.full(count, -1, dtype=np.int64)
+    if count and ends[0] <= starts[0]:
+        # the straight over the line: its run goes on after the line from node 0
+        fs[0], fe[0], fstop[0] = 0, ends[0], stops[0]
+        ends[0], stops[0] = n, -1
+        stops[-1] = starts[0] if count > 1 else -1
+    return starts, ends, stops, fs, fe, fstop
+
+
 def _result(problem: LTOProblem, template: str, args: tuple, *fields, **options) -> "LTOResult":
     """An :class:`LTOResult`; with a failure ``template % args`` it is unsuccessful and the
     failure is logged as a warning."""
@@ -388,7 +386,7 @@ def _worker_init(problem_state: tuple) -> None:
 
 
 def _evaluate_batch(batch: list[tuple[int, ...]]) -> list[tuple[tuple[int, ...], float]]:
-    arrays, track, base, k, plan, steps, lap_energy = _WORKER["state"]
+    arrays, track, base, k, plan, steps, lap_energy, split = _WORKER["state"]
     n = track.n_segments
     if _WORKER.get("track") is not track:
         _WORKER["scratch"] = (lap_buffers(n), kers_buffers(n, plan.budget.shape[0]),
@@ -404,6 +402,16 @@ def _evaluate_batch(batch: list[tuple[int, ...]]) -> list[tuple[tuple[int, ...],
             budget[j] = p / steps * lap_energy
         t = kers_lap_time(record, arrays, k.record, plan, float(base.speed[0]), state0,
                           base.envelope, out_lap, out_kers, ref)
+        if split:
+            # the zone over the line, as split_at_line shares it: the part after the line
+            # gets what the part before it did not spend
+            before, after = split
+            spent = min(float(out_kers.zone_spent[before]), float(budget[before]))
+            if spent < budget[before]:
+                budget[after], budget[before] = budget[before] - spent, spent
+                t = kers_lap_time(record, arrays, k.record, plan, float(base.speed[0]), state0,
+                                  base.envelope, out_lap, out_kers, ref)
+                budget[after] = 0.0
         out.append((parts, t))
     return out
 
@@ -413,7 +421,7 @@ def _run_brute_force(problem: LTOProblem, numbers: list[int], steps: int, worker
     shares = problem.shares_plan(numbers, [0.0] * len(numbers))
     plan = plan_record(problem.track, shares)._replace(budget=shares.budget.copy())
     state = (problem.arrays, problem.track, problem.base, problem.kers_arrays, plan, steps,
-             problem.lap_energy)
+             problem.lap_energy, shares.line_split)
     comps = compositions(steps, len(numbers))
     batch_size = 256
 

@@ -29,10 +29,11 @@ import numpy as np
 import pandas as pd
 
 from ..kers import DEFAULT_KERS, DEFAULT_RULES
-from ..kers.plan import DeploymentPlan
+from ..kers.plan import DeploymentPlan, zone_plan
 from ..track import Track, load_track
 from ..units import MS_TO_KMH
 from ..vehicle import Car
+from ..zone_numbering import zone_segments
 from .fco import DEFAULTS as FCO_DEFAULTS
 from .fco import FCOProblem
 from .lto import LTOProblem
@@ -47,20 +48,9 @@ FCO_GRID_STEPS = (40e3, 20e3, 10e3, 5e3, 4e3, 2e3, 1e3)
 def _zone_offset_plan(problem: LTOProblem, zones: list[int], shares: list[float],
                       offsets: list[float]) -> DeploymentPlan:
     """Deploy in each zone from ``offset`` [m] after its start until its share is spent."""
-    zt = problem.zone_table.set_index("zone")
-    n = problem.track.n_segments
-    request = np.zeros(n)
-    budget_zone = np.full(n, -1, dtype=np.int64)
-    budget = np.zeros(len(zones))
-    ds = problem.track.step
-    for j, (z, share, off) in enumerate(zip(zones, shares, offsets)):
-        s, e = int(zt.loc[z, "start_index"]), int(zt.loc[z, "end_index"])
-        first = min(s + int(round(off / ds)), e)
-        request[first:e] = np.inf
-        budget_zone[s:e] = j
-        budget[j] = share * problem.lap_energy
-    return DeploymentPlan(request, budget_zone, budget, "offset activation", tuple(zones),
-                          tuple(shares))
+    return zone_plan(problem.zone_table, problem.track.n_segments, zones, shares,
+                     problem.lap_energy, "offset activation", offsets=offsets,
+                     step=problem.track.step)
 
 
 def _straights(problem: LTOProblem, count: int) -> list[int]:
@@ -158,8 +148,9 @@ def gradient(car: Car, track: Track | None = None, kers=DEFAULT_KERS,
     zt = problem.zone_table.set_index("zone")
     rows = []
     for z in zones:
-        s, e = int(zt.loc[z, "start_index"]), int(zt.loc[z, "end_index"])
-        slope = float(np.mean(track.gradient[s:e]))
+        segments = zone_segments(int(zt.loc[z, "start_index"]), int(zt.loc[z, "end_index"]),
+                                 track.n_segments)
+        slope = float(np.mean(track.gradient[segments]))
         lap, ka = problem.lap(problem.shares_plan([z], [1.0]))
         rows.append({"zone": z, "mean_gradient_pct": 100.0 * np.tan(slope),
                      "entry_speed_kmh": float(zt.loc[z, "entry_speed"]) * MS_TO_KMH,
@@ -169,10 +160,13 @@ def gradient(car: Car, track: Track | None = None, kers=DEFAULT_KERS,
 
 
 def zone_analysis(car: Car, track: Track, kers=DEFAULT_KERS,
-                  rules=DEFAULT_RULES) -> pd.DataFrame:
+                  rules=DEFAULT_RULES, problem: LTOProblem | None = None) -> pd.DataFrame:
     """The exact optimum's energy per traction zone with its length and entry speed
-    (the paper's Chart 1 and Fig. 16)."""
-    problem = LTOProblem(car, track, kers=kers, rules=rules)
+    (the paper's Chart 1 and Fig. 16), every zone of the LTO's numbering
+    (:mod:`hybridlap.zone_numbering`); ``problem``, if given, is the LTO problem to
+    solve (``car``, ``track``, ``kers`` and ``rules`` are then its own)."""
+    if problem is None:
+        problem = LTOProblem(car, track, kers=kers, rules=rules)
     result = problem.solve("exact")
     zt = problem.zone_table.set_index("zone")
     energy = dict(zip(result.zone_numbers, result.zone_energy))

@@ -166,11 +166,11 @@ def energy_point(point: str, into: bool) -> str:
 
 
 def zones_of(base, track):
-    """Traction/braking zones of a kernel lap (``LapArrays``), merged over the line,
-    in the format of :attr:`hybridlap.LapResult.zones`."""
-    from ..solver.lap import find_zones
+    """Traction/braking zones of a flying kernel lap (``LapArrays``), numbered as
+    :attr:`hybridlap.LapResult.zones` (:func:`hybridlap.solver.lap.lap_zones`)."""
+    from ..solver.lap import lap_zones
 
-    return find_zones(base.mode, track.distance, base.speed, periodic=True)
+    return lap_zones(base, track, periodic=True)
 
 
 def signed_fill(ax, d: np.ndarray, power_kw: np.ndarray, deploy_label: str,

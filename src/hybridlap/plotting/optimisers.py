@@ -8,6 +8,7 @@ from matplotlib.collections import LineCollection
 from matplotlib.figure import Figure
 
 from ..units import MS_TO_KMH, RPM, format_lap_time, fuel_litres
+from ..zone_numbering import zone_segments
 from .common import (BRAKING_COLOUR, DPI, FCO_COLOUR, KERS_COLOUR, NO_KERS_COLOUR, SOC_COLOUR,
                      SPEED_COLOUR, TYRE_AWARE_COLOUR, bsfc_background, distance_axis,
                      energy_point, new_figure, optimiser_title, rule_power_lines, sector_lines,
@@ -132,8 +133,7 @@ def traction_zones_by_length(problem) -> list[tuple[np.ndarray, float, float]]:
     zones = zones_of(problem.base, track)
     out = []
     for z in zones[zones["kind"] == "traction"].itertuples(index=False):
-        s, e = int(z.start_index), int(z.end_index)
-        idx = np.arange(s, e) if e > s else np.concatenate((np.arange(s, n), np.arange(0, e)))
+        idx = zone_segments(int(z.start_index), int(z.end_index), n)
         out.append((idx, float(z.start_distance), float(z.length)))
     out.sort(key=lambda item: -item[2])
     return out

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import logging
 from pathlib import Path
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import cached_property
 
 import numpy as np
@@ -19,6 +19,7 @@ from ..track import Track
 from ..units import MS_TO_KMH
 from ..vehicle import Car, pack_car
 from ..vehicle.pack import with_mass
+from ..zone_numbering import number_zones
 from .channels import braking_channels, lap_channels, stuck_segment
 from .passes import MAX_FLYING_PASSES, MAX_KERS_PASSES, kers_pass, merged_lap, resume_nodes
 from .records import (NO_STRAIGHT, KMODE_BRAKING, KMODE_DEPLOY, KMODE_DRIVE_HARVEST, KMODE_LIFT_COAST,
@@ -225,6 +226,7 @@ class KersLapArrays:
     part_throttle_force: np.ndarray | None = None  # part-throttle share of a driving harvest [N]
     clipped: np.ndarray | None = None         # int8: 1 where the plan's request was clipped
     mguh_energy: np.ndarray | None = None     # electrical energy the MGU-H gave per segment [J]
+    zone_spent: np.ndarray | None = None      # energy released under each plan budget [J]
 
 
 def run_kers_kernel(car: CarRecord, track: Track, base: LapArrays, kers: KersArrays,
@@ -237,6 +239,9 @@ def run_kers_kernel(car: CarRecord, track: Track, base: LapArrays, kers: KersArr
     The pass starts at ``start_node`` at the merged lap's speed there (the
     nodes before it keep the merged lap's values and no KERS force)."""
     n = track.n_segments
+    if plan.line_split:
+        plan = split_at_line(car, track, base, kers, plan, initial_energy, extra_force, periodic,
+                             start_node, straight)
     record = plan_record(track, plan, extra_force, straight)
     out = lap_buffers(n)
     kout = kers_buffers(n, record.budget.shape[0])
@@ -267,8 +272,36 @@ def run_kers_kernel(car: CarRecord, track: Track, base: LapArrays, kers: KersArr
                        kout.rear_capacity,
                        float(end.released), float(end.recovered), int(passes),
                        kout.kers_mode, kout.part_throttle_force, kout.clipped,
-                       kout.mguh_energy)
+                       kout.mguh_energy, kout.zone_spent.copy())
     return lap, ka
+
+
+def split_at_line(car: CarRecord, track: Track, base: LapArrays, kers: KersArrays,
+                  plan: DeploymentPlan, initial_energy: float,
+                  extra_force: np.ndarray | None = None, periodic: bool = True,
+                  start_node: int = 0, straight: np.ndarray | None = None) -> DeploymentPlan:
+    """A plan with a zone over the start line (:attr:`DeploymentPlan.line_split`) made
+    drivable: the zone deploys from its start, before the line, until its budget is
+    spent, and goes on after the line with what is left. The lap is driven once with
+    nothing after the line; what the part before the line released [J] stays its
+    budget, the rest becomes the budget after the line. (Deployment after the line,
+    which ends in braking, does not change the speeds before it.) The arguments are
+    :func:`run_kers_kernel`'s; a plan without ``line_split`` is returned as it is."""
+    if not plan.line_split:
+        return plan
+    before, after = plan.line_split
+    budget = plan.budget.copy()
+    budget[after] = 0.0
+    trial = replace(plan, budget=budget, line_split=())
+    _, ka = run_kers_kernel(car, track, base, kers, trial, initial_energy, extra_force,
+                            periodic, start_node, straight)
+    spent = min(float(ka.zone_spent[before]), float(budget[before]))
+    if spent >= budget[before]:
+        return trial
+    budget = budget.copy()
+    budget[after] = budget[before] - spent
+    budget[before] = spent
+    return replace(trial, budget=budget)
 
 
 def reference(base: LapArrays, request: np.ndarray, lift: np.ndarray = NO_LIFT) -> Reference:
@@ -300,43 +333,37 @@ def braking_split_of(car: CarRecord, track: Track, lap: LapArrays) -> KersLapArr
                          kout.rear_capacity, 0.0, 0.0, 0)
 
 
-def find_zones(mode: np.ndarray, distance: np.ndarray, speed: np.ndarray,
-               periodic: bool) -> pd.DataFrame:
-    """Traction and braking zones of a lap.
+FULL_THROTTLE = 1.0 - 1e-9
+"""Throttle [-] from which a segment counts as full throttle (a zone's being real,
+:mod:`hybridlap.zone_numbering`)."""
 
-    A braking zone is a run of braking segments; a traction zone is a run of
-    the others (full or part throttle, and the coasting of a gear shift). On a
-    flying lap a zone that runs over the line is one zone.
+
+def find_zones(mode: np.ndarray, distance: np.ndarray, speed: np.ndarray,
+               periodic: bool, throttle: np.ndarray) -> pd.DataFrame:
+    """Traction and braking zones of a lap, numbered: :func:`hybridlap.zone_numbering.number_zones`
+    on the kernel's per-segment ``mode`` and ``throttle`` [-] (a braking zone is a run
+    of braking segments, a traction zone a run of the others; on a flying lap a zone
+    over the line is one zone; a traction run shorter than
+    :data:`~hybridlap.zone_numbering.MIN_ZONE_LENGTH` never at full throttle is part
+    of the braking zone around it).
 
     Returns
     -------
     DataFrame
-        One row per zone, in lap order: ``kind`` ("traction"/"braking"),
-        ``start_index``, ``end_index`` (exclusive; smaller than the start when
-        the zone runs over the line), ``start_distance`` [m], ``end_distance``
-        [m], ``length`` [m], ``entry_speed`` [m/s], ``exit_speed`` [m/s].
+        One row per zone, in lap order from the line: ``zone`` (1-based, per kind),
+        ``kind`` ("traction"/"braking"), ``start_index``, ``end_index`` (exclusive;
+        smaller than the start when the zone runs over the line), ``start_distance``
+        [m], ``end_distance`` [m], ``length`` [m], ``entry_speed`` [m/s],
+        ``exit_speed`` [m/s].
     """
-    n = mode.shape[0]
-    braking = mode == MODE_BRAKING
-    change = np.flatnonzero(braking[1:] != braking[:-1]) + 1
-    starts = np.concatenate(([0], change))
-    ends = np.concatenate((change, [n]))
-    runs = [[int(s), int(e), bool(braking[s])] for s, e in zip(starts, ends)]
-    if periodic and len(runs) > 1 and runs[0][2] == runs[-1][2]:
-        first = runs.pop(0)
-        runs[-1][1] = first[1]
-    length_total = float(distance[-1])
-    rows = []
-    for s, e, is_brake in runs:
-        start_d = float(distance[s])
-        end_d = float(distance[e])
-        length = end_d - start_d if e > s else length_total - start_d + end_d
-        rows.append({"kind": "braking" if is_brake else "traction", "start_index": s,
-                     "end_index": e, "start_distance": start_d, "end_distance": end_d,
-                     "length": length, "entry_speed": float(speed[s]),
-                     "exit_speed": float(speed[e])})
-    return pd.DataFrame(rows, columns=["kind", "start_index", "end_index", "start_distance",
-                                       "end_distance", "length", "entry_speed", "exit_speed"])
+    braking = np.asarray(mode) == MODE_BRAKING
+    full = ~braking & (np.asarray(throttle) >= FULL_THROTTLE)
+    return number_zones(braking, full, distance, speed, periodic)
+
+
+def lap_zones(lap: LapArrays, track: Track, periodic: bool) -> pd.DataFrame:
+    """:func:`find_zones` of a kernel lap."""
+    return find_zones(lap.mode, track.distance, lap.speed, periodic, lap.throttle)
 
 
 @dataclass
@@ -461,8 +488,7 @@ class LapResult:
     @cached_property
     def zones(self) -> pd.DataFrame:
         """Traction and braking zones, see :func:`find_zones`."""
-        return find_zones(self.arrays.mode, self.track.distance, self.arrays.speed,
-                          periodic=not self.standing_start)
+        return lap_zones(self.arrays, self.track, periodic=not self.standing_start)
 
     @cached_property
     def implausible(self) -> list[str]:
@@ -711,9 +737,11 @@ def _check_extra(extra: np.ndarray | None, n: int) -> np.ndarray | None:
     return extra
 
 
-def planning_zones(lap: LapArrays, track: Track) -> pd.DataFrame:
-    """Traction zones of a merged lap for deployment planning (not merged over the line)."""
-    return traction_zones(find_zones(lap.mode, track.distance, lap.speed, periodic=False))
+def planning_zones(lap: LapArrays, track: Track, periodic: bool = True) -> pd.DataFrame:
+    """Traction zones of a merged lap for deployment planning: the traction rows of its
+    :func:`lap_zones`, with their numbers (on a flying lap, ``periodic``, a zone over
+    the line is one zone)."""
+    return traction_zones(lap_zones(lap, track, periodic))
 
 
 def resolve_plan(plan, zones: pd.DataFrame, track: Track, lap_energy: float) -> DeploymentPlan:
@@ -824,11 +852,13 @@ def simulate_lap(car: Car, track: Track, standing_start: bool = False, kers=None
     arrays_k = packed(car_k, mass_k)
     straight = straight_zones(car_k, rule_set, track)
     base = run_kernel(arrays_k, track, standing_start, extra, straight=straight)
-    zones = planning_zones(base, track)
+    zones = planning_zones(base, track, periodic=not standing_start)
     kp = pack_kers(layout, rule_set, car_k, initial_soc)
     deploy_plan = resolve_plan(plan, zones, track, kp.record.rules.release_limit)
     if deploy_plan.skip_saturated:
         kp = kp.with_options(skip_saturated=True)
+    deploy_plan = split_at_line(arrays_k, track, base, kp, deploy_plan, kp.initial_energy,
+                                extra, periodic=not standing_start, straight=straight)
     lap, ka = run_kers_kernel(arrays_k, track, base, kp, deploy_plan, kp.initial_energy,
                               extra, periodic=not standing_start, straight=straight)
     reference = run_kernel(packed(car, mass), track, standing_start, extra, straight=straight)
