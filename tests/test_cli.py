@@ -39,7 +39,7 @@ CHANNEL_COLUMNS = [
     "front_axle_capacity_n", "rear_axle_capacity_n", "resistance_force_n", "cornering_limit_mps", "mode",
     "fuel_mass_flow_kgps", "fuel_used_kg", "aero_mode",
 ]
-ZONE_COLUMNS = ["kind", "start_index", "end_index", "start_distance_m", "end_distance_m",
+ZONE_COLUMNS = ["zone", "kind", "start_index", "end_index", "start_distance_m", "end_distance_m",
                 "length_m", "entry_speed_mps", "entry_speed_kmh", "exit_speed_mps",
                 "exit_speed_kmh"]
 FAST = ["--step", "5", "--no-plots"]
