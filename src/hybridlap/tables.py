@@ -109,7 +109,8 @@ def zones_frame(lap):
     Returns
     -------
     DataFrame
-        :attr:`LapResult.zones` renamed by :data:`ZONE_COLUMNS`, with
+        :attr:`LapResult.zones` (``zone`` numbered as every command numbers it,
+        :mod:`hybridlap.zone_numbering`) renamed by :data:`ZONE_COLUMNS`, with
         ``entry_speed_kmh`` and ``exit_speed_kmh`` [km/h] after their m/s columns.
     """
     z = lap.zones.copy()

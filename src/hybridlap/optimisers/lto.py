@@ -25,10 +25,15 @@ SAE 2008-01-2964, "Lap time optimization". Two solvers share one problem:
     where the engine alone already saturates the rear tyres: energy there
     only replaces engine force and buys no time.
 
-    The decomposition fails where a zone does not end on the envelope. On a
-    flying lap that is the zone cut by the start line: its two parts are one
-    straight, so the first zone's start speed depends on the last zone's
-    deployment. The solver detects this by simulating the full lap with the
+    Zones are numbered as everywhere (:mod:`hybridlap.zone_numbering`): the
+    straight cut by the start line of a flying lap is one zone, zone 1, whose
+    run starts before the line and goes on after it with the energy left
+    (:func:`zone_runs`; the plan books the two parts under two budgets,
+    :func:`hybridlap.solver.lap.split_at_line`).
+
+    The decomposition fails where a zone does not end on the envelope, so that
+    the next zone's start speed depends on its deployment. The solver detects
+    this by simulating the full lap with the
     allocation and comparing its time with the curves' prediction; where they
     differ it recomputes the curves of the zones whose start speed changed at
     the speeds of the simulated lap and allocates again, until the allocation
