@@ -171,8 +171,9 @@ def cmd_lap(args: argparse.Namespace) -> int:
 
     Writes into --out: channels.csv (one row per segment, SI columns with the
     unit in the name plus speed_kmh and engine_speed_rpm), zones.csv (traction
-    and braking zones, numbered as the plans and lto number them), summary.json, and the plots speed.png, track_map.png,
-    gear_rpm.png, fuel_map.png and braking_split.png (unless --no-plots).
+    and braking zones, numbered as the plans and lto number them), summary.json,
+    and the plots speed.png, track_map.png, gear_rpm.png, fuel_map.png and
+    braking_split.png (unless --no-plots).
     Fuel volume uses a density of 0.75 kg/L (FIA fuel: 720-775 kg/m3).
 
     With --kers the car carries the KERS (its mass and inertia) and deploys it
