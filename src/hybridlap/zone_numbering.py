@@ -37,10 +37,10 @@ import pandas as pd
 MIN_ZONE_LENGTH = 20.0
 """Shortest traction zone that is not real [m] (see the module): a traction run
 shorter than this at part throttle throughout is merged into the braking zone around
-it. 20 m is under 0.5 s at the 40-60 m/s of the corner complexes where such runs
-occur, less than 30 kJ at the 2009 rules' 60 kW (7 % of the lap's 400 kJ), and none
-of the part-throttle runs under 20 m on the 25 racing lines is a place the driver
-accelerates."""
+it. 20 m is at most 0.5 s at the 40-60 m/s of the corner complexes where such runs
+occur, at most 30 kJ at the 2009 rules' 60 kW (under 8 % of the lap's 400 kJ), and the
+part-throttle runs under 20 m on the 25 racing lines gain at most 1.5 m/s: the speed
+follows the cornering limit there, so KERS power cannot buy any."""
 
 ZONE_TABLE_COLUMNS = ["zone", "kind", "start_index", "end_index", "start_distance",
                       "end_distance", "length", "entry_speed", "exit_speed"]

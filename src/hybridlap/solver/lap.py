@@ -240,8 +240,8 @@ def run_kers_kernel(car: CarRecord, track: Track, base: LapArrays, kers: KersArr
     nodes before it keep the merged lap's values and no KERS force)."""
     n = track.n_segments
     if plan.line_split:
-        plan = split_at_line(car, track, base, kers, plan, initial_energy, extra_force, periodic,
-                             start_node, straight)
+        return split_at_line(car, track, base, kers, plan, initial_energy, extra_force,
+                             periodic, start_node, straight)[1:]
     record = plan_record(track, plan, extra_force, straight)
     out = lap_buffers(n)
     kout = kers_buffers(n, record.budget.shape[0])
@@ -279,29 +279,36 @@ def run_kers_kernel(car: CarRecord, track: Track, base: LapArrays, kers: KersArr
 def split_at_line(car: CarRecord, track: Track, base: LapArrays, kers: KersArrays,
                   plan: DeploymentPlan, initial_energy: float,
                   extra_force: np.ndarray | None = None, periodic: bool = True,
-                  start_node: int = 0, straight: np.ndarray | None = None) -> DeploymentPlan:
-    """A plan with a zone over the start line (:attr:`DeploymentPlan.line_split`) made
-    drivable: the zone deploys from its start, before the line, until its budget is
-    spent, and goes on after the line with what is left. The lap is driven once with
-    nothing after the line; what the part before the line released [J] stays its
-    budget, the rest becomes the budget after the line. (Deployment after the line,
-    which ends in braking, does not change the speeds before it.) The arguments are
-    :func:`run_kers_kernel`'s; a plan without ``line_split`` is returned as it is."""
+                  start_node: int = 0, straight: np.ndarray | None = None
+                  ) -> tuple[DeploymentPlan, LapArrays, KersLapArrays]:
+    """Drive a plan with a zone over the start line (:attr:`DeploymentPlan.line_split`):
+    the zone deploys from its start, before the line, until its budget is spent, and
+    goes on after the line with what is left. The lap is driven with nothing after the
+    line; what the part before the line released [J] stays its budget and the rest, if
+    any, becomes the budget after the line, and the lap is driven again. (Deployment
+    after the line, which ends in braking, does not change the speeds before it.)
+
+    The arguments are :func:`run_kers_kernel`'s. Returns the plan as driven (its
+    ``line_split`` empty, which :func:`run_kers_kernel` drives to the same lap) and the
+    lap's arrays; a plan without ``line_split`` is driven as it is."""
     if not plan.line_split:
-        return plan
+        return (plan, *run_kers_kernel(car, track, base, kers, plan, initial_energy,
+                                       extra_force, periodic, start_node, straight))
     before, after = plan.line_split
     budget = plan.budget.copy()
     budget[after] = 0.0
-    trial = replace(plan, budget=budget, line_split=())
-    _, ka = run_kers_kernel(car, track, base, kers, trial, initial_energy, extra_force,
-                            periodic, start_node, straight)
+    plan = replace(plan, budget=budget, line_split=())
+    lap, ka = run_kers_kernel(car, track, base, kers, plan, initial_energy, extra_force,
+                              periodic, start_node, straight)
     spent = min(float(ka.zone_spent[before]), float(budget[before]))
     if spent >= budget[before]:
-        return trial
+        return plan, lap, ka
     budget = budget.copy()
     budget[after] = budget[before] - spent
     budget[before] = spent
-    return replace(trial, budget=budget)
+    plan = replace(plan, budget=budget)
+    return (plan, *run_kers_kernel(car, track, base, kers, plan, initial_energy, extra_force,
+                                   periodic, start_node, straight))
 
 
 def reference(base: LapArrays, request: np.ndarray, lift: np.ndarray = NO_LIFT) -> Reference:
@@ -857,10 +864,9 @@ def simulate_lap(car: Car, track: Track, standing_start: bool = False, kers=None
     deploy_plan = resolve_plan(plan, zones, track, kp.record.rules.release_limit)
     if deploy_plan.skip_saturated:
         kp = kp.with_options(skip_saturated=True)
-    deploy_plan = split_at_line(arrays_k, track, base, kp, deploy_plan, kp.initial_energy,
-                                extra, periodic=not standing_start, straight=straight)
-    lap, ka = run_kers_kernel(arrays_k, track, base, kp, deploy_plan, kp.initial_energy,
-                              extra, periodic=not standing_start, straight=straight)
+    deploy_plan, lap, ka = split_at_line(arrays_k, track, base, kp, deploy_plan,
+                                         kp.initial_energy, extra,
+                                         periodic=not standing_start, straight=straight)
     reference = run_kernel(packed(car, mass), track, standing_start, extra, straight=straight)
     runtime = run_time(t0)
     setup = KersSetup(layout, rule_set, kp, deploy_plan, kp.initial_energy, arrays_k, base, extra,
