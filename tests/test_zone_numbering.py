@@ -172,9 +172,8 @@ def test_zones_tile_the_lap_and_no_traction_zone_is_an_artefact(name):
             assert row.length >= MIN_ZONE_LENGTH or full[seg].any(), (name, row)
         else:
             assert braking[seg[0]] and braking[seg[-1]]
-            inside = ~braking[seg]
-            runs = np.split(np.flatnonzero(inside), np.flatnonzero(np.diff(np.flatnonzero(inside)) > 1) + 1)
-            for r in runs:
+            inside = np.flatnonzero(~braking[seg])
+            for r in np.split(inside, np.flatnonzero(np.diff(inside) > 1) + 1):
                 if r.size:
                     assert r.size * track.step < MIN_ZONE_LENGTH and not full[seg[r]].any()
 
