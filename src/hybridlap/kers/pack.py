@@ -48,10 +48,17 @@ class KersArrays:
         r = self.record
         return r.energy_min + soc * (r.energy_max - r.energy_min)
 
+    def usable(self, energy: np.ndarray | float) -> np.ndarray | float:
+        """Usable energy [J] of an absolute stored energy [J]: what lies above the
+        window's bottom, 0 below it (where only a flywheel goes, coasting below its
+        usable window as its spin losses go on: :func:`hybridlap.models.kers.spin_down`)."""
+        return np.maximum(np.asarray(energy) - self.record.energy_min, 0.0)
+
     def soc(self, energy: np.ndarray | float) -> np.ndarray | float:
-        """State of charge [-] of an absolute stored energy [J]."""
+        """State of charge [-] of an absolute stored energy [J]: the usable energy over
+        the window (0 for a flywheel below its usable window)."""
         r = self.record
-        return (np.asarray(energy) - r.energy_min) / (r.energy_max - r.energy_min)
+        return self.usable(energy) / (r.energy_max - r.energy_min)
 
     def initial_state(self) -> KersState:
         """The state the lap starts in: the initial energy, nothing released or recovered."""

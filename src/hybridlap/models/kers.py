@@ -347,6 +347,14 @@ def machine_coupled(kers, energy, motor_omega):
 
 
 @njit(**KERNEL)
+def machine_power_at_wheels(kers, eta_t, deploy):
+    """The machine's rated shaft power (a flywheel's: its CVT's) expressed at the wheels [W]
+    (``eta_t`` [-] from :func:`machine_limit`). The wheel force it allows falls as 1 / v, so
+    over a segment it binds at the segment's highest speed."""
+    return kers.max_power * (eta_t if deploy else 1.0 / eta_t)
+
+
+@njit(**KERNEL)
 def rule_power_at_wheels(kers, eta_t, deploy):
     """The rule power limit expressed at the wheels [W] (``eta_t`` [-] from
     :func:`machine_limit` when the rules measure it at the motor shaft)."""
@@ -381,9 +389,26 @@ def store_loss(kers, energy, terminal_power):
 
 
 @njit(**KERNEL)
+def usable_energy(kers, energy):
+    """The usable energy [J] of a store holding ``energy`` [J] (absolute): what lies above
+    its window's bottom, 0 below it (a flywheel coasting below its usable window)."""
+    e = energy - kers.energy_min
+    return e if e > 0.0 else 0.0
+
+
+@njit(**KERNEL)
 def spin_down(kers, energy, dt):
-    """Stored energy [J] after ``dt`` [s] of a flywheel's spin losses (none for a
-    supercapacitor), floored at 0."""
+    """Stored energy [J] after ``dt`` [s] of a flywheel's spin losses (none for an
+    electrical store), floored at 0 (the flywheel at rest).
+
+    The loss is paid from the store whatever its state: a flywheel at its window's
+    bottom (its minimum usable speed) goes on slowing, below its usable window. Its
+    absolute energy (the ``store_energy`` channel) then lies below ``energy_min``; its
+    usable energy (:func:`usable_energy`) and the state of charge are 0 there, and it
+    deploys nothing until harvesting has spun it back above the bottom. A deploying
+    segment draws at most the usable energy at its start, and its own spin loss may then
+    take it below the bottom by that loss (in continuous time: the flywheel empties its
+    window during the segment and coasts for the rest of it)."""
     if kers.store == STORE_FLYWHEEL:
         energy -= flywheel_spin_loss(flywheel_speed(energy, kers.flywheel_inertia),
                                      kers.spin_loss_torque, kers.spin_loss_per_speed) * dt
@@ -397,7 +422,7 @@ def deploy_energy_cap(kers, energy, released, eta_all):
     """Largest deployment of one segment as wheel work [J]: what the store holds
     above its window's bottom and what the per-lap release limit leaves, both
     at the wheels through ``eta_all`` = η_t η_e [-] (store losses aside)."""
-    e_cap = (energy - kers.energy_min) * eta_all
+    e_cap = usable_energy(kers, energy) * eta_all
     rem = kers.rules.release_limit - released
     if rem < 0.0:
         rem = 0.0
@@ -420,7 +445,7 @@ def terminal_energy_limit(kers, energy, terminal, dt):
 
     ``terminal`` [J] unless the store, with the I²R loss of that draw, cannot
     give it; then the largest draw whose terminal energy plus loss empties the
-    window exactly. The loss of a draw E over dt is E² R / (V² dt) (P = V I),
+    window exactly (:func:`usable_energy`). The loss of a draw E over dt is E² R / (V² dt) (P = V I),
     so the limit is the positive root of E + c E² = E_avail, c = R / (V² dt).
 
     Returns
@@ -428,7 +453,7 @@ def terminal_energy_limit(kers, energy, terminal, dt):
     (float, bool)
         The draw [J] and whether the store limited it.
     """
-    avail = energy - kers.energy_min
+    avail = usable_energy(kers, energy)
     volt = store_voltage(kers, energy)
     cq = kers.resistance / (volt * volt * dt) if volt > 0.0 else 0.0
     if terminal + cq * terminal * terminal > avail:
@@ -458,8 +483,9 @@ def harvest_limit(car, kers, energy, recovered, v_power, v_eval, g, engine_omega
 
     The least of the machine's generating limit at the evaluation speed
     ``v_eval`` [m/s] (:func:`machine_limit`, ``engine_omega`` [rad/s] for a
-    machine on the engine side), the rule power at ``v_power`` [m/s] (the
-    segment's highest speed, so that the limit holds all through it), the
+    machine on the engine side), its rated power and the rule power at
+    ``v_power`` [m/s] (the segment's highest speed, so that both hold all
+    through it: :func:`machine_power_at_wheels`), the
     store's room and the per-lap recovery limit, over the segment length
     ``ds`` [m], from the stored ``energy`` and the energy ``recovered`` so far
     this lap [J]. Never negative.
@@ -467,6 +493,9 @@ def harvest_limit(car, kers, energy, recovered, v_power, v_eval, g, engine_omega
     fh, omega_m, eta_t = machine_limit(v_eval, g, engine_omega, car, kers, energy, False)
     eta_all = eta_t * electrical_efficiency(kers, omega_m)
     p_w = rule_power_at_wheels(kers, eta_t, False)
+    p_m = machine_power_at_wheels(kers, eta_t, False)
+    if p_m < p_w:
+        p_w = p_m
     if p_w / v_power < fh:
         fh = p_w / v_power
     room = (kers.energy_max - energy) / (eta_all * ds)
@@ -504,7 +533,7 @@ def harvest(car, kers, energy, recovered, v_entry, v_eval, g, tyre_force, engine
     """One braking segment with KERS: the braking-system split and the store's gain.
 
     The KERS may take, at the wheels, what :func:`harvest_limit` allows with
-    the rule power at the segment's entry speed (its highest); the
+    the machine's and the rule's power at the segment's entry speed (its highest); the
     braking-system model (:func:`braking_split`) then gives KERS what it can
     within the rear axle's room, engine braking what is left of it, and the
     friction brakes the rest by the brake balance. The store gains η_t η_e of

@@ -17,8 +17,9 @@ from numba import njit
 from ..models import STEP
 from ..models.interp import interp_uniform
 from ..models.kers import (STORE_FLYWHEEL, deploy_draw, deploy_energy_cap,
-                           electrical_efficiency, harvest_limit, machine_limit, release_share,
-                           rule_power_at_wheels, terminal_energy_limit)
+                           electrical_efficiency, harvest_limit, machine_limit,
+                           machine_power_at_wheels, release_share, rule_power_at_wheels,
+                           terminal_energy_limit, usable_energy)
 from .traction import speed_after, traction_force
 
 
@@ -32,7 +33,10 @@ def deploy_force(v, g, w, ftrac, forces, meq, car, kers, request, zone_left, ene
     segment, and the power — the rule's at its point of measurement, the
     rules' speed cap and the plan's ``request`` [W] — over the segment's mean
     speed, F (v + v_next) / 2 ≤ P, with the speed cap taken at the segment's
-    highest speed (a taper falls with speed). v_next is predicted with F = min(machine,
+    highest speed (a taper falls with speed); the machine's rated power
+    (:func:`hybridlap.models.kers.machine_power_at_wheels`) holds at every speed of
+    the segment, F v_next ≤ P_machine, and its torque at any speed (the force it
+    allows does not change with speed). v_next is predicted with F = min(machine,
     P / v) inside the tyres' grip and corrected once (the corrected force is
     smaller, so its v_next is too). An electrical store's draw is then limited
     so that its I²R loss, at the shortest time the segment can take, still
@@ -102,6 +106,12 @@ def deploy_force(v, g, w, ftrac, forces, meq, car, kers, request, zone_left, ene
     fp = 2.0 * p_w / (v + vnp)
     if fp < fk:
         fk = fp
+    # the machine's rated power binds at the segment's highest speed
+    fm_top = machine_power_at_wheels(kers, eta_t, True) / vnp
+    if fm_top < fk_machine:
+        fk_machine = fm_top
+    if fm_top < fk:
+        fk = fm_top
     if fk > 0.0 and kers.store != STORE_FLYWHEEL:     # an electrical store's I²R
         limit, limited = terminal_energy_limit(kers, energy, fk * ds / eta_all,
                                                two_ds / (v + vnp))
@@ -147,7 +157,7 @@ def book_deployment(v, g, w, kforce, fx, vn, vcap, fengine, extra, forces, meq, 
     dt = two_ds / (v + vn)
     work = kforce * ds
     terminal, loss = deploy_draw(kers, energy, work, eta_all, dt)
-    avail = energy - kers.energy_min
+    avail = usable_energy(kers, energy)
     if terminal + loss > avail and terminal + loss > 0.0:
         scale = avail / (terminal + loss)
         if scale < 0.0:

@@ -664,10 +664,8 @@ class LapResult:
                 "fuel_used_no_kers_kg": round(self.baseline.fuel_used, 5),
                 "soc_start": round(float(soc[0]), 5),
                 "soc_end": round(float(soc[-1]), 5),
-                "soc_start_mj": round(float(k.store_energy[0] - st.arrays.record.energy_min)
-                                      / 1e6, 6),
-                "soc_end_mj": round(float(k.store_energy[-1] - st.arrays.record.energy_min)
-                                    / 1e6, 6),
+                "soc_start_mj": round(float(st.arrays.usable(k.store_energy[0])) / 1e6, 6),
+                "soc_end_mj": round(float(st.arrays.usable(k.store_energy[-1])) / 1e6, 6),
                 "clipped_m": round(float(np.sum(k.clipped)) * self.track.step
                                    if k.clipped is not None else 0.0, 3),
                 "charge_sustaining": self.charge_sustaining,
