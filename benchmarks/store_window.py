@@ -1,4 +1,4 @@
-"""Store windows and machine ratings over many seeded random plans: counts of the laps that break them.
+"""Store windows and machine ratings over seeded random plans: the laps that break them.
 
 Usage: python benchmarks/store_window.py [--seed 3] [--per-layout 50]
 

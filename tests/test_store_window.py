@@ -1,10 +1,11 @@
 """Property tests: every store stays inside its window and no machine exceeds its rating.
 
 Random plans (zone shares, the longest zones, signed power plans with
-lift-and-coast, a random initial state of charge) on a sample of the 25 racing
-lines of the racetrack database, for every layout: E1, E2, E3 and M1 on the
-2009 car under fia-2009 or fia-2014, mguk-2019 on f1-2019 (fia-2014) and
-mguk-2026 on f1-2026 (fia-2026). Every lap must hold, from its channels alone:
+lift-and-coast, a random initial state of charge, flying or standing laps) on
+a sample of the 25 racing lines of the racetrack database, for every layout:
+E1, E2, E3 and M1 on the 2009 car under fia-2009 or fia-2014, mguk-2019 on
+f1-2019 (fia-2014) and mguk-2026 on f1-2026 (fia-2026). Every lap must hold,
+from its channels alone:
 
 * the state of charge in [0, 1] at every node, and an electrical store's
   energy inside its window; a flywheel's energy at most the window's top, and
@@ -16,7 +17,9 @@ mguk-2026 on f1-2026 (fia-2026). Every lap must hold, from its channels alone:
   at the wheels, deploying F v <= P_max eta_t and F <= T_max k eta_t, harvesting
   F v eta_t <= P_max and F eta_t <= T_max k (k the wheel force per shaft torque,
   eta_t the transmission efficiency), and the shaft speed within the machine's
-  limit; a flywheel's CVT its power rating.
+  limit; a machine that turns with the engine (E1, the MGU-Ks) its power at the
+  engine speed too (the clutch slips at a standing start); a flywheel's CVT its
+  power rating.
 
 The ratings are taken from the layout files (not from the kernel's record).
 Hypothesis runs derandomized with a fixed budget.
@@ -144,14 +147,15 @@ def make_plan(spec, tr: hl.Track, probe):
     return power_plan(request, "random power plan", lift_coast=lift)
 
 
-def run(car_name, layout, rules, track_index, spec, soc):
+def run(car_name, layout, rules, track_index, spec, soc, standing=False):
     tr = track(track_index)
     c = car(car_name)
     probe = None
     if not isinstance(spec, str):
         probe = hl.simulate_lap(c, tr, kers=layout, rules=rules, plan="none")
     plan = make_plan(spec, tr, probe)
-    return hl.simulate_lap(c, tr, kers=layout, rules=rules, plan=plan, initial_soc=soc)
+    return hl.simulate_lap(c, tr, standing_start=standing, kers=layout, rules=rules, plan=plan,
+                           initial_soc=soc)
 
 
 # --------------------------------------------------------------------------- the checks
@@ -270,6 +274,16 @@ def rating_violations(lap) -> list[str]:
             fast = (dep | har) & (vv * per_speed[g] > w_max * (1.0 + TOL))
             if fast.any():
                 out.append(f"{int(fast.sum())} segments over the machine's speed at {name}")
+    layout = lap.setup.layout
+    if not isinstance(layout, FlywheelLayout) and layout.position == "engine":
+        # a machine that turns with the engine, deploying: its shaft power at the engine
+        # speed too (the clutch slips at a standing start, where the engine outruns the
+        # wheels; in braking the channel holds the launch speed, but the clutch is closed)
+        p_shaft = f / (k * eta_t) * np.asarray(lap.arrays.engine_speed) * layout.motor.speed_ratio
+        bad = dep & (p_shaft > p_max * (1.0 + TOL))
+        if bad.any():
+            out.append(f"{int(bad.sum())} deploying segments over {p_max / 1e3:g} kW at the "
+                       "engine speed")
     if math.isfinite(t_max):
         shaft_t = np.where(dep, f / (k * eta_t), -f * eta_t / k)
         bad = (dep | har) & (shaft_t > t_max * (1.0 + TOL))
@@ -293,8 +307,9 @@ def test_store_window_and_machine_rating(car_name, layout, rule_sets, data):
     index = data.draw(st.integers(0, len(RACELINES) - 1), label="circuit")
     spec = data.draw(plans(), label="plan")
     soc = data.draw(st.sampled_from([None, 0.0, 0.05, 0.5, 1.0]), label="initial_soc")
+    standing = data.draw(st.booleans(), label="standing_start")
     try:
-        lap = run(car_name, layout, rules, index, spec, soc)
+        lap = run(car_name, layout, rules, index, spec, soc, standing)
     except InfeasibleError as exc:
         # a lift-and-coast that brings the car to rest is refused (one-line error): no lap
         assume("lift-and-coast brings the car to rest" not in str(exc))

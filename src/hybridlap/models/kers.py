@@ -445,8 +445,9 @@ def terminal_energy_limit(kers, energy, terminal, dt):
 
     ``terminal`` [J] unless the store, with the I²R loss of that draw, cannot
     give it; then the largest draw whose terminal energy plus loss empties the
-    window exactly (:func:`usable_energy`). The loss of a draw E over dt is E² R / (V² dt) (P = V I),
-    so the limit is the positive root of E + c E² = E_avail, c = R / (V² dt).
+    window exactly (:func:`usable_energy`). The loss of a draw E over dt is
+    E² R / (V² dt) (P = V I), so the limit is the positive root of
+    E + c E² = E_avail, c = R / (V² dt).
 
     Returns
     -------
