@@ -362,3 +362,29 @@ def test_m1_austin_deploys_to_empty_and_stays_in_its_window():
     loss = e[idle] - expected
     assert np.all(loss > 0.0)
     np.testing.assert_allclose(e[idle + 1], expected, rtol=0.0, atol=1e-3 * loss.max())
+
+
+@pytest.mark.parametrize("layout", ["E1", "E2"])
+def test_fco_machine_within_its_rating(layout):
+    """The FCO deploys on the lap's fixed speed profile: its machine, too, stays within its
+    rated power at the highest speed of every segment (deploying and harvesting)."""
+    from hybridlap.optimisers.fco import optimise_fuel
+
+    res = optimise_fuel(car("f1-2009"), track(RACELINES.index(DATABASE / "racelines" /
+                                                              "Monza.csv")),
+                        kers=layout, rules="fia-2014")
+    p = res.problem
+    lay = p.layout
+    if isinstance(lay, FlywheelLayout):
+        p_max, eta_t = lay.cvt.max_power_kw * 1e3, lay.cvt.efficiency
+    else:
+        p_max = lay.motor.max_power_kw * 1e3 * lay.motor.count
+        eta_t = lay.motor.transmission_efficiency * (
+            p.car_k.gearbox.efficiency if lay.position == "engine" else 1.0)
+    v = np.asarray(p.base.speed)
+    f = np.asarray(res.evaluation["kers_force"])
+    v_top = np.maximum(v[:-1], v[1:])
+    p_wheel = np.where(f > 0.0, f * v_top / eta_t, -f * v_top * eta_t)
+    assert (f > 0.0).sum() > 100 and (f < 0.0).sum() > 100
+    assert p_wheel.max() <= p_max * (1.0 + TOL)
+    assert p_wheel.max() >= 0.99 * p_max               # and it does use the machine fully

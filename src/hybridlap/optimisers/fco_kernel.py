@@ -62,8 +62,9 @@ from numba import njit
 from ..models import ALLOCATING, KERNEL
 from ..models.interp import interp_uniform, interp_uniform_2d
 from ..models.kers import (deploy_draw, deploy_energy_cap, electrical_efficiency, harvest,
-                           machine_coupled, machine_limit, release_share, rule_power_at_wheels,
-                           spin_down, terminal_energy_limit)
+                           machine_coupled, machine_limit, machine_power_at_wheels,
+                           release_share, rule_power_at_wheels, spin_down,
+                           terminal_energy_limit)
 from ..models.powertrain import clutch_engine_speed
 from ..solver.channels import braking_inputs
 from ..solver.records import MODE_BRAKING, MODE_TRACTION
@@ -170,8 +171,9 @@ def segment_limits(track, car, kers, lap, extra, seg):
 
     Traction segments with engine force get the deployable KERS force: the
     engine force, the rule power over the segment's mean speed, the rules'
-    speed cap and the machine's limits (the store full, for the flywheel's
-    CVT; :func:`step_state` checks it at the store's energy). Braking segments
+    speed cap and the machine's limits (its rated power at the segment's
+    highest speed; the store full, for the flywheel's CVT: :func:`step_state`
+    checks it at the store's energy). Braking segments
     get what the braking-system model needs: the tyre braking force, the
     engine braking and the rear axle's limit.
     """
@@ -215,11 +217,16 @@ def segment_limits(track, car, kers, lap, extra, seg):
             seg.engine_force[i] = fe
             fm, omega_m, eta_t = machine_limit(ve, g, seg.machine_engine_speed[i], car, kers,
                                                kers.energy_max, True)
+            # the machine's rated power binds at the segment's highest speed
+            f_top = machine_power_at_wheels(kers, eta_t, True) / (
+                v[i + 1] if v[i + 1] > v[i] else v[i])
+            if f_top < fm:
+                fm = f_top
             seg.machine_speed[i] = omega_m
             seg.machine_force[i] = fm
             if not machine_coupled(kers, kers.energy_max, omega_m):
                 # a flywheel that a full store cannot couple here: its power, if coupled
-                seg.machine_force[i] = kers.max_power * eta_t / ve if ve > 0.0 else 0.0
+                seg.machine_force[i] = f_top
             p_w = rule_power_at_wheels(kers, eta_t, True)
             p_cap = interp_uniform(vm, rules.cap_origin, rules.cap_inverse_step, rules.power_cap)
             if p_cap < p_w:
