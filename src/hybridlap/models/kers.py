@@ -486,12 +486,15 @@ def harvest_limit(car, kers, energy, recovered, v_power, v_eval, g, engine_omega
     ``v_eval`` [m/s] (:func:`machine_limit`, ``engine_omega`` [rad/s] for a
     machine on the engine side), its rated power and the rule power at
     ``v_power`` [m/s] (the segment's highest speed, so that both hold all
-    through it: :func:`machine_power_at_wheels`), the
-    store's room and the per-lap recovery limit, over the segment length
+    through it: :func:`machine_power_at_wheels`; an electrical machine that would
+    pass its speed limit at ``v_power`` takes nothing), the store's room and the per-lap recovery limit, over the segment length
     ``ds`` [m], from the stored ``energy`` and the energy ``recovered`` so far
     this lap [J]. Never negative.
     """
     fh, omega_m, eta_t = machine_limit(v_eval, g, engine_omega, car, kers, energy, False)
+    if kers.store != STORE_FLYWHEEL and v_eval > 0.0 and \
+            omega_m * v_power > kers.max_speed * v_eval:
+        fh = 0.0        # it would pass its speed limit at the segment's highest speed
     eta_all = eta_t * electrical_efficiency(kers, omega_m)
     p_w = rule_power_at_wheels(kers, eta_t, False)
     p_m = machine_power_at_wheels(kers, eta_t, False)
