@@ -41,7 +41,8 @@ import pandas as pd
 from ..compilation import run_clock, run_time
 from ..exceptions import ConfigError, InfeasibleError, input_error
 from ..kers import DEFAULT_KERS, DEFAULT_RULES
-from ..race.kernel import C_BURN, C_TIME
+from ..race.kernel import C_BURN, C_TIME, lap_burn
+from ..race.lap_table import TRANSITION_LAPS
 from ..race.model import RaceModel, Strategy
 from ..race.pit import pit_in_loss, pit_out_loss
 from ..validation import check_option, check_size
@@ -139,34 +140,27 @@ class RaceProblem:
         (just the minimum when ``reserve_step`` is None)."""
         m = self.model
         a = m.arrays
-        fly_x, fly_t = a[0], a[1]
         n = m.laps
         levels = [0.0] if not reserve_step else list(
             np.arange(0.0, reserve_max + 1e-9, float(reserve_step)))
         end = np.array([m.min_fuel + x for x in levels])
         n_r = len(end)
-        t_first = np.full((n_r, n + 1), np.inf)
-        t_later = np.full((n_r, n + 1), np.inf)
-        start = np.full((n_r, n + 1), np.inf)
-        loss_out = np.full((n_r, n + 1), np.inf)
-        loss_in = np.full(n_r, np.inf)
-        loss_in_first = np.full(n_r, np.inf)
+        n_s = TRANSITION_LAPS + 1       # a stint starts on lap 1, ..., TRANSITION_LAPS, or later
+        times = np.full((n_s, n_r, n + 1), np.inf)
+        start = np.full((n_s, n_r, n + 1), np.inf)
+        loss_out = np.full((n_s, n_r, n + 1), np.inf)
+        loss_in = np.full((n_s, n_r), np.inf)
         for r, e in enumerate(end):
-            later, first = m.stint_fuels(end_fuel=e), m.stint_fuels(first=True, end_fuel=e)
-            ok = np.isfinite(later) & (later <= m.tank + 1e-9)
-            t_lap = np.where(ok, np.interp(np.where(ok, later, 0.0), fly_x, fly_t), np.inf)
-            cum = np.concatenate(([0.0], np.cumsum(t_lap[1:])))
-            ok1 = np.isfinite(first) & (first <= m.tank + 1e-9)
-            f1 = np.where(ok1, first, 0.0)
-            t_first[r, 1:] = np.where(ok1[1:], np.interp(f1[1:], fly_x, fly_t)
-                                      + np.interp(f1[1:], a[4], a[5]) + cum[:-1], np.inf)
-            t_later[r, 1:] = np.where(ok[1:], cum[1:], np.inf)
-            start[r] = np.where(ok, later, np.inf)
-            loss_out[r] = np.where(ok, np.interp(np.where(ok, later, 0.0), a[9], a[10]), np.inf)
-            if ok[1]:
-                loss_in[r] = float(np.interp(later[1], a[7], a[8]))
-            if ok1[1]:
-                loss_in_first[r] = float(np.interp(first[1], a[7], a[8]))
+            for j in range(n_s):
+                need = m.stint_fuels(end_fuel=e, start_lap=j + 1)
+                ok = np.isfinite(need) & (need <= m.tank + 1e-9)
+                times[j, r] = np.where(ok, _stint_times(m, need, j + 1, e), np.inf)
+                start[j, r] = np.where(ok, need, np.inf)
+                loss_out[j, r] = np.where(ok, np.interp(np.where(ok, need, 0.0), a[9], a[10]),
+                                          np.inf)
+                # the in-lap: the last lap of a stint, on lap j + 1 of the race
+                if ok[1]:
+                    loss_in[j, r] = float(np.interp(need[1], a[7], a[8]))
         names = list(m.compounds)
         tyre = np.zeros((max(len(names), 1), n + 1))
         for j, name in enumerate(names):
@@ -174,9 +168,8 @@ class RaceProblem:
             tyre[j, 1:] = np.cumsum(c.loss(np.arange(n)))
             if c.max_laps is not None:
                 tyre[j, c.max_laps + 1:] = np.inf
-        return {"end_fuel": end, "t_first": t_first, "t_later": t_later, "start_fuel": start,
-                "loss_in": loss_in, "loss_in_first": loss_in_first, "loss_out": loss_out,
-                "tyre": tyre, "compounds": names}
+        return {"end_fuel": end, "times": times, "start_fuel": start, "loss_in": loss_in,
+                "loss_out": loss_out, "tyre": tyre, "compounds": names}
 
     # ------------------------------------------------------------------ solve
     def solve(self, method: str = DEFAULTS.method, stops=None, progress=None,
@@ -302,9 +295,8 @@ class RaceProblem:
         n_r = len(s["end_fuel"])
         value = np.empty((k_max + 1, m.laps + 1, n_r, 1 << n_c))
         parent = np.empty((k_max + 1, m.laps + 1, n_r, 1 << n_c, 4), dtype=np.int64)
-        stint_dp(m.laps, k_max, s["end_fuel"], s["t_first"], s["t_later"], s["start_fuel"],
-                 s["tyre"], s["loss_in"], s["loss_in_first"], s["loss_out"], m.arrays[-1],
-                 value, parent)
+        stint_dp(m.laps, k_max, s["end_fuel"], s["times"], s["start_fuel"], s["tyre"],
+                 s["loss_in"], s["loss_out"], m.limits, value, parent)
         need = 2 if m.settings.two_compounds else 1
         rows = []
         for k in stops:
@@ -324,6 +316,40 @@ class RaceProblem:
             row["dp_race_time_s"] = float(value[k, m.laps, 0, best])
             rows.append(row)
         return pd.DataFrame(rows)
+
+
+def _stint_times(model: RaceModel, need: np.ndarray, start_lap: int,
+                 end_fuel: float) -> np.ndarray:
+    """Time [s] of a stint of r = 0..laps laps starting on lap ``start_lap`` with
+    ``need[r]`` [kg] (:meth:`RaceModel.stint_fuels` for it, ending at ``end_fuel``): each
+    lap at its own fuel, with the standing start and the first laps' transition
+    (:mod:`hybridlap.race.kernel`), without tyres and pit losses."""
+    a = model.arrays
+    n = need.shape[0] - 1
+    later = model.stint_fuels(end_fuel=end_fuel, start_lap=TRANSITION_LAPS + 1)
+    ok = np.isfinite(later)
+    # a settled stint of q laps: its laps start with later[q], later[q - 1], ..., later[1]
+    t_lap = np.where(ok, np.interp(np.where(ok, later, 0.0), a[0], a[1]), np.inf)
+    settled = np.concatenate(([0.0], np.cumsum(t_lap[1:])))
+    if start_lap > TRANSITION_LAPS:
+        return settled
+    out = np.full(n + 1, np.inf)
+    out[0] = 0.0
+    last_special = max(TRANSITION_LAPS, 1)
+    for r in range(1, n + 1):
+        if not np.isfinite(need[r]):
+            continue
+        special = min(r, last_special - start_lap + 1)
+        fuel, total = float(need[r]), 0.0
+        for lap in range(start_lap, start_lap + special):
+            total += float(np.interp(fuel, a[0], a[1]))
+            if lap == 1:
+                total += float(np.interp(fuel, a[4], a[5]))
+            if lap <= TRANSITION_LAPS:
+                total += float(np.interp(fuel, a[0], a[12][lap - 1]))
+            fuel -= float(lap_burn(fuel, lap, a[0], a[2], a[4], a[6], a[13]))
+        out[r] = total + settled[r - special]
+    return out
 
 
 def _walk_back(parent, k, n, mask):

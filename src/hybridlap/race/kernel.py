@@ -8,6 +8,10 @@ The tables of :class:`hybridlap.race.model.RaceModel` enter as node arrays
 ``p_in``     (fuel, Δin [s]);  ``p_out`` (fuel, Δout [s])
 ``limits``   (tank [kg], minimum fuel [kg], refuel rate [kg/s], tyre change
              [s], stop allowance [s])
+``tr``       (time [s], fuel [kg], KERS released [J]), each (K, nodes of ``fly``):
+             what lap j = 1..K of the race adds to the periodic flying lap, the
+             store carried from the layout's initial state
+             (:mod:`hybridlap.race.lap_table`; zeros without KERS)
 
 Status codes of :func:`race_kernel`: 0 feasible; ``-lap`` when the fuel at
 the end of that lap falls below the minimum; ``1000 + lap`` when the stop
@@ -39,18 +43,27 @@ def stationary_time(added, limits):
 
 
 @njit(cache=True)
-def fuel_before(after, first, fly_x, fly_f, st_x, st_f, tank):
-    """Fuel [kg] at the start of a lap that leaves ``after`` [kg] at its end
-    (fixed point of f = after + burn(f)); ``first``: the standing lap."""
+def lap_burn(g, lap, fly_x, fly_f, st_x, st_f, tr_f):
+    """Fuel [kg] that lap ``lap`` (1-based) of the race burns from ``g`` [kg]: the
+    periodic flying lap, lap 1's standing start and the first laps' transition."""
+    burn = _at(g, fly_x, fly_f)
+    if lap == 1:
+        burn += _at(g, st_x, st_f)
+    if lap <= tr_f.shape[0]:
+        burn += _at(g, fly_x, tr_f[lap - 1])
+    return burn
+
+
+@njit(cache=True)
+def fuel_before(after, lap, fly_x, fly_f, st_x, st_f, tr_f, tank):
+    """Fuel [kg] at the start of lap ``lap`` (1-based) that leaves ``after`` [kg] at its
+    end (fixed point of f = after + burn(f))."""
     f = after
     for _ in range(60):
         g = f if f < tank else tank
         if g < 0.0:
             g = 0.0
-        burn = _at(g, fly_x, fly_f)
-        if first:
-            burn += _at(g, st_x, st_f)
-        new = after + burn
+        new = after + lap_burn(g, lap, fly_x, fly_f, st_x, st_f, tr_f)
         if abs(new - f) <= 1e-12:
             return new
         f = new
@@ -58,32 +71,31 @@ def fuel_before(after, first, fly_x, fly_f, st_x, st_f, tank):
 
 
 @njit(cache=True)
-def _back_one_lap(prev, first, fly_x, fly_f, st_x, st_f, tank, out):
-    """``out[r]`` = fuel before a lap that ends with ``prev[r - 1]`` (``inf`` once
-    that is beyond the tank), for r = 1..; ``prev`` may be ``out`` itself."""
-    for r in range(1, out.shape[0]):
-        p = prev[r - 1]
-        out[r] = np.inf if p > tank else fuel_before(p, first, fly_x, fly_f, st_x, st_f, tank)
-
-
-@njit(cache=True)
-def stint_fuels(max_laps, end_fuel, first, fly_x, fly_f, st_x, st_f, tank, out):
-    """``out[r]``: fuel [kg] at the start of a stint of ``r`` laps that ends at
-    ``end_fuel`` [kg] (``inf`` once beyond the tank); ``first`` when its first
-    lap is the standing lap. ``out`` has ``max_laps + 1`` entries."""
+def stint_fuels(max_laps, end_fuel, start_lap, fly_x, fly_f, st_x, st_f, tr_f, tank, out):
+    """``out[r]``: fuel [kg] at the start of a stint of ``r`` laps whose first lap is lap
+    ``start_lap`` (1-based: 1 is the standing lap) and that ends at ``end_fuel`` [kg]
+    (``inf`` once beyond the tank). ``out`` has ``max_laps + 1`` entries."""
+    n_tr = tr_f.shape[0]
+    periodic = np.empty(max_laps + 1)   # a stint of q laps after the first n_tr
+    periodic[0] = end_fuel
+    for q in range(1, max_laps + 1):
+        p = periodic[q - 1]
+        periodic[q] = np.inf if p > tank else fuel_before(p, max(n_tr, 1) + 1, fly_x, fly_f,
+                                                             st_x, st_f, tr_f, tank)
     out[0] = end_fuel
-    if not first:
-        _back_one_lap(out, False, fly_x, fly_f, st_x, st_f, tank, out)
-        return
-    flying = np.empty(max_laps + 1)
-    flying[0] = end_fuel
-    _back_one_lap(flying, False, fly_x, fly_f, st_x, st_f, tank, flying)
-    _back_one_lap(flying, True, fly_x, fly_f, st_x, st_f, tank, out)
+    for r in range(1, max_laps + 1):
+        last = start_lap + r - 1
+        tail = min(r, max(0, last - max(n_tr, 1 if start_lap == 1 else 0)))
+        f = periodic[tail]
+        for lap in range(last - tail, start_lap - 1, -1):
+            f = np.inf if f > tank else fuel_before(f, lap, fly_x, fly_f, st_x, st_f, tr_f,
+                                                    tank)
+        out[r] = f
 
 
 @njit(cache=True)
 def race_kernel(n_laps, stop_laps, loads, tyre, fly_x, fly_t, fly_f, fly_k, st_x, st_t, st_f,
-                in_x, in_l, out_x, out_l, limits, out):
+                in_x, in_l, out_x, out_l, limits, tr_t, tr_f, tr_k, out):
     """The race lap by lap (see :mod:`hybridlap.race.model`).
 
     ``stop_laps`` (int, increasing, 1-based) and ``loads`` (start fuel, then
@@ -104,11 +116,14 @@ def race_kernel(n_laps, stop_laps, loads, tyre, fly_x, fly_t, fly_f, fly_k, st_x
         if f < 0.0:
             f = 0.0
         t_fly = _at(f, fly_x, fly_t)
-        burn = _at(f, fly_x, fly_f)
+        kers = _at(f, fly_x, fly_k)
+        if lap <= tr_t.shape[0]:
+            t_fly += _at(f, fly_x, tr_t[lap - 1])
+            kers += _at(f, fly_x, tr_k[lap - 1])
+        burn = lap_burn(f, lap, fly_x, fly_f, st_x, st_f, tr_f)
         t_st = 0.0
         if lap == 1:
             t_st = _at(f, st_x, st_t)
-            burn += _at(f, st_x, st_f)
         t_tyre = tyre[stint, 0] + tyre[stint, 1] * age + tyre[stint, 2] * age * age
         end = fuel - burn
         if end < min_fuel - 1e-9:
@@ -134,7 +149,7 @@ def race_kernel(n_laps, stop_laps, loads, tyre, fly_x, fly_t, fly_f, fly_k, st_x
         row[C_TIME] = t_fly + t_st + t_tyre + t_in + t_stat + pending
         row[C_BURN] = burn
         row[C_ADDED] = added
-        row[C_KERS] = _at(f, fly_x, fly_k)
+        row[C_KERS] = kers
         pending = 0.0
         fuel = end + added
         age += 1

@@ -15,10 +15,26 @@ by more than ``tolerance`` (lap time [s]; the fuel is checked to
 not split further; those that still fail hold a step, and are listed in
 :attr:`LapTable.steps`. Between nodes the table interpolates linearly, so
 away from the steps it agrees with direct simulation to about the tolerance.
+
+**The store is carried from lap to lap.** A KERS strategy's lap ends with the
+store where its deployment left it, and the next lap starts from there. At
+every fuel load the table therefore holds the strategy's *periodic* lap, the
+one that starts with the store in the state it ends in (found by driving the
+lap again and again from the race's initial state, :func:`carried_laps`), and
+the first :data:`TRANSITION_LAPS` laps of the race as their differences from
+it (``extra_time_j``, ``extra_fuel_j``, ``extra_kers_j`` for lap j): lap 1
+starts from the layout's initial state, lap 2 from where lap 1 ended at the
+same load, and so on. The LTO's plan empties the store within the lap on
+every circuit we tried, so the state the lap ends in no longer depends on the
+state it started in and the sequence reaches its periodic lap by lap 3 (to
+1e-5 s). The FCO is solved charge-sustaining (it ends the lap at least as full
+as it started) from the state it starts in, so from a full store it stays
+full.
 """
 
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass, field
 from typing import Callable
 
@@ -30,35 +46,150 @@ from ..solver.lap import kers_car, packed, run_kernel
 from ..track import Track
 from ..vehicle import Car
 
+log = logging.getLogger("hybridlap")
+
 STRATEGIES = ("none", "fco", "lto")
 CHANGE_MIN_WIDTH = 0.5        # narrowest interval of a KERS strategy's change table [kg]
 CHANGE_MAX_EVALUATIONS = 64   # optimiser runs at most for that table
+TRANSITION_LAPS = 3           # laps of the race tabulated on their own before the periodic lap
+PERIODIC_ITERATIONS = 12      # most laps driven in a row to find the periodic lap
+STATE_TOLERANCE = 1e-7        # store energy change [share of the usable energy] taken as periodic
 
 
-def strategy_lap(car: Car, track: Track, fuel: float, strategy: str = "none",
-                 kers=DEFAULT_KERS, rules=DEFAULT_RULES) -> tuple[float, float, float]:
-    """One flying lap with ``fuel`` [kg] on board: (lap time [s], fuel burned [kg],
-    KERS energy released [J]) for the strategy.
+def transition_keys(laps: int = TRANSITION_LAPS) -> list[str]:
+    """The table quantities of the first ``laps`` laps of the race against the periodic
+    lap: ``extra_time_j`` [s], ``extra_fuel_j`` [kg], ``extra_kers_j`` [J]."""
+    return [f"extra_{q}_{j}" for j in range(1, laps + 1) for q in ("time", "fuel", "kers")]
+
+
+def carried_laps(lap_from: Callable[[float], tuple], energy: float, usable: float,
+                 laps: int = TRANSITION_LAPS, label: str = "lap") -> dict:
+    """The laps a policy drives in a row, the store carried from each into the next.
+
+    ``lap_from(e)`` drives one lap from the store energy ``e`` [J] and returns (lap
+    time [s], fuel [kg], energy released [J], store energy at its end [J]). The first
+    lap starts from ``energy`` [J], each later one from where the one before ended,
+    until a lap ends where it started (within :data:`STATE_TOLERANCE` of ``usable``
+    [J]): that is the periodic lap. Returns its ``lap_time``, ``lap_fuel`` and
+    ``kers_released``, its start energy ``periodic_energy`` [J], and for the first
+    ``laps`` laps their differences from it (:func:`transition_keys`; zero once the
+    sequence is periodic). Logs a warning when no periodic lap is reached within
+    :data:`PERIODIC_ITERATIONS` laps (the last lap is then taken).
+    """
+    runs, starts = [], []
+    e = float(energy)
+    for _ in range(PERIODIC_ITERATIONS):
+        r = lap_from(e)
+        runs.append(r)
+        starts.append(e)
+        if abs(r[3] - e) <= STATE_TOLERANCE * usable:
+            break
+        e = float(r[3])
+    else:
+        log.warning("race: %s: the store has not settled after %d laps in a row (it moves "
+                    "%.3g J a lap); the last lap is taken as periodic", label,
+                    PERIODIC_ITERATIONS, runs[-1][3] - starts[-1])
+    per = runs[-1]
+    out = {"lap_time": float(per[0]), "lap_fuel": float(per[1]), "kers_released": float(per[2])}
+    for j in range(laps):
+        r = runs[j] if j < len(runs) else per
+        out[f"extra_time_{j + 1}"] = float(r[0] - per[0])
+        out[f"extra_fuel_{j + 1}"] = float(r[1] - per[1])
+        out[f"extra_kers_{j + 1}"] = float(r[2] - per[2])
+    out["periodic_energy"] = starts[-1]
+    return out
+
+
+def _fixed_lap(lap_time: float, fuel: float, laps: int = TRANSITION_LAPS) -> dict:
+    """A lap that no store state changes (no deployment): its own periodic lap."""
+    out = {"lap_time": float(lap_time), "lap_fuel": float(fuel), "kers_released": 0.0}
+    out.update(dict.fromkeys(transition_keys(laps), 0.0))
+    return out
+
+
+def replay_from(problem, plan) -> Callable[[float], tuple]:
+    """``lap_from`` of :func:`carried_laps` for an :class:`~hybridlap.optimisers.lto.LTOProblem`'s
+    car and mass driving ``plan`` (with its ``skip_saturated`` choice, as
+    :func:`hybridlap.simulate_lap` does) from a given store energy [J]."""
+    from ..solver.lap import run_kers_kernel
+
+    k = problem.smart_arrays if plan.skip_saturated else problem.kers_arrays
+
+    def lap(energy: float) -> tuple:
+        laps, ka = run_kers_kernel(problem.arrays, problem.track, problem.base, k, plan, energy)
+        return laps.lap_time, laps.fuel_used, ka.released, float(ka.store_energy[-1])
+    return lap
+
+
+def fco_from(car: Car, track: Track, kers, rules, mass: float) -> Callable[[float], tuple]:
+    """``lap_from`` of :func:`carried_laps` for the FCO: the charge-sustaining FCO
+    (:class:`~hybridlap.optimisers.fco.FCOProblem` with ``charge_sustaining=True``) from a
+    given store energy [J] at ``mass`` [kg, without KERS]. Where no charge-sustaining
+    policy exists (an M1 flywheel that starts full spins down after the last braking
+    zone, and nothing lifts it above full), the lap is driven without deployment: the
+    FCO keeps the lap of the KERS car, so that lap's time and fuel, with the store it
+    leaves. The state of charge given to the FCO is held within 0-1 (an emptied M1
+    flywheel ends a little below 0, its spin losses going on)."""
+    from ..optimisers.fco import FCOProblem
+
+    store = FCOProblem(car, track, kers=kers, rules=rules, mass=mass).kers_arrays
+
+    def lap(energy: float) -> tuple:
+        soc = float(np.clip(store.soc(energy), 0.0, 1.0))
+        problem = FCOProblem(car, track, kers=kers, rules=rules, mass=mass, initial_soc=soc,
+                             charge_sustaining=True)
+        result = problem.solve()
+        if result.feasible:
+            ev = result.evaluation
+        else:
+            ev = problem.evaluate(np.zeros(track.n_segments))
+            log.info("race: FCO at %.3f kg: no charge-sustaining deployment from SOC %.4f; "
+                     "the lap without deployment", mass, soc)
+        return ev["lap_time"], ev["fuel"], ev["released"], float(ev["store_energy"][-1])
+    return lap
+
+
+def strategy_laps(car: Car, track: Track, fuel: float, strategy: str = "none",
+                  kers=DEFAULT_KERS, rules=DEFAULT_RULES) -> dict:
+    """The strategy's laps with ``fuel`` [kg] on board, the store carried from lap to lap
+    from the layout's initial state (:func:`carried_laps`): the periodic lap's
+    ``lap_time`` [s], ``lap_fuel`` [kg] and ``kers_released`` [J], and the first laps'
+    differences from it.
 
     ``none`` is the car without KERS; ``fco`` keeps the lap of the KERS car
-    without KERS and burns the FCO's fuel; ``lto`` is the exact lap-time
-    optimum of the KERS car.
+    without KERS and burns the charge-sustaining FCO's fuel (:func:`fco_from`);
+    ``lto`` drives the LTO's plan, the exact lap-time optimum of the KERS car from
+    the layout's initial state at this load, on every lap.
     """
     mass = car.mass.car_with_driver_kg + fuel
     if strategy == "none":
         lap = run_kernel(packed(car, mass), track)
-        return lap.lap_time, lap.fuel_used, 0.0
+        return _fixed_lap(lap.lap_time, lap.fuel_used)
     if strategy == "fco":
         from ..optimisers.fco import FCOProblem
-        result = FCOProblem(car, track, kers=kers, rules=rules, mass=mass).solve()
-        result.raise_if_infeasible()
-        return result.lap_time, result.fuel_fco, float(result.evaluation["released"])
+
+        k = FCOProblem(car, track, kers=kers, rules=rules, mass=mass).kers_arrays
+        return carried_laps(fco_from(car, track, kers, rules, mass), k.initial_energy,
+                            k.usable_energy, label=f"FCO at {fuel:g} kg")
     if strategy == "lto":
         from ..optimisers.lto import LTOProblem
-        result = LTOProblem(car, track, kers=kers, rules=rules, mass=mass, workers=1).solve("exact")
-        return result.lap_time, result.lap.fuel_used, result.kers.released
+
+        problem = LTOProblem(car, track, kers=kers, rules=rules, mass=mass, workers=1)
+        plan = problem.solve("exact").plan
+        k = problem.kers_arrays
+        return carried_laps(replay_from(problem, plan), k.initial_energy, k.usable_energy,
+                            label=f"LTO at {fuel:g} kg")
     raise input_error(ConfigError, "race", "strategy", strategy,
                       f"must be one of {', '.join(STRATEGIES)}")
+
+
+def strategy_lap(car: Car, track: Track, fuel: float, strategy: str = "none",
+                 kers=DEFAULT_KERS, rules=DEFAULT_RULES) -> tuple[float, float, float]:
+    """The strategy's periodic lap with ``fuel`` [kg] on board (the store carried from
+    lap to lap, :func:`strategy_laps`): (lap time [s], fuel burned [kg], KERS energy
+    released [J])."""
+    r = strategy_laps(car, track, fuel, strategy, kers, rules)
+    return r["lap_time"], r["lap_fuel"], r["kers_released"]
 
 
 @dataclass
@@ -192,40 +323,56 @@ def _merge(steps: list) -> list:
     return out
 
 
+TABLE_KEYS = ("lap_time", "lap_fuel", "kers_released", *transition_keys())
+"""The quantities of a KERS strategy's flying-lap table (the periodic lap's first)."""
+
+
+def _table_row(laps: dict) -> dict:
+    return {k: laps[k] for k in TABLE_KEYS}
+
+
 def _kers_car_lap(car_k: Car, track: Track) -> Callable[[float], dict]:
     """The lap of the KERS car without deployment at a fuel load (the FCO's lap)."""
     dry = car_k.mass.car_with_driver_kg
 
     def lap(fuel: float) -> dict:
         arrays = run_kernel(packed(car_k, dry + fuel), track)
-        return {"lap_time": arrays.lap_time, "lap_fuel": arrays.fuel_used,
-                "kers_released": 0.0}
+        return _fixed_lap(arrays.lap_time, arrays.fuel_used)
     return lap
+
+
+@dataclass
+class _Replay:
+    """What :func:`replay_from` reads of an LTO problem, at another fuel load."""
+
+    arrays: object
+    track: Track
+    base: object
+    kers_arrays: object
+    smart_arrays: object
 
 
 def _lto_reference(car: Car, car_k: Car, track: Track, kers, rules,
                    fuel: float) -> Callable[[float], dict]:
-    """The KERS lap, at any fuel load, with the LTO's optimum plan at ``fuel`` [kg]:
-    it shares the optimum's gear shifts and envelope touches, so the change left
-    to interpolate (the re-optimised plan's gain) is small and smooth."""
+    """The KERS laps, at any fuel load, with the LTO's optimum plan at ``fuel`` [kg],
+    the store carried (:func:`carried_laps`): they share the optimum's gear shifts,
+    envelope touches and the zones where the store runs empty, so the change left to
+    interpolate (the re-optimised plan's) is small and smooth."""
     from ..optimisers.lto import LTOProblem
-    from ..solver.lap import run_kers_kernel
 
     reference = LTOProblem(car, track, kers=kers, rules=rules,
                            mass=car.mass.car_with_driver_kg + fuel, workers=1)
     plan = reference.solve("exact").plan
-    smart = reference.smart_arrays          # (the KERS arrays do not depend on the mass)
+    k = reference.kers_arrays               # (the KERS arrays do not depend on the mass)
     dry = car_k.mass.car_with_driver_kg
 
     def lap(fuel: float) -> dict:
-        # = LTOProblem(car, track, mass=...).lap(plan) (the plan skips saturated segments),
-        # without rebuilding
-        # the problem: the KERS car at this fuel, its lap, the fifth pass
+        # = the plan on LTOProblem(car, track, mass=...) without rebuilding the problem:
+        # the KERS car at this fuel, its lap, the fifth pass
         arrays = packed(car_k, dry + fuel)
-        laps, ka = run_kers_kernel(arrays, track, run_kernel(arrays, track), smart, plan,
-                                   smart.initial_energy)
-        return {"lap_time": laps.lap_time, "lap_fuel": laps.fuel_used,
-                "kers_released": ka.released}
+        problem = _Replay(arrays, track, run_kernel(arrays, track), k, reference.smart_arrays)
+        return _table_row(carried_laps(replay_from(problem, plan), k.initial_energy,
+                                       k.usable_energy, label=f"LTO reference at {fuel:g} kg"))
     return lap
 
 
@@ -234,7 +381,9 @@ def build_lap_table(car: Car, track: Track, strategy: str = "none", kers=DEFAULT
                     fuel_min: float = 0.0, tolerance: float = 2.5e-4,
                     max_evaluations: int = 2000, progress=None) -> LapTable:
     """The flying lap of the strategy against the fuel on board, from ``fuel_min``
-    to ``fuel_max`` [kg] (default the tank); see :func:`refine_table`.
+    to ``fuel_max`` [kg] (default the tank); see :func:`refine_table`. It holds
+    :data:`TABLE_KEYS`: the periodic lap, the store carried from lap to lap, and the
+    first laps of the race against it (:func:`strategy_laps`; zero without KERS).
 
     For ``fco`` the table is refined on the (cheap) lap of the KERS car without
     deployment, the FCO's own lap, and for ``lto`` on the KERS lap with the
@@ -251,8 +400,7 @@ def build_lap_table(car: Car, track: Track, strategy: str = "none", kers=DEFAULT
     name = f"flying lap, {strategy}"
     if strategy == "none":
         def lap(fuel: float) -> dict:
-            t, f, k = strategy_lap(car, track, fuel)
-            return {"lap_time": t, "lap_fuel": f, "kers_released": k}
+            return _table_row(strategy_laps(car, track, fuel))
 
         return refine_table(name, lap, fuel_min, top, points, tolerance,
                             max_evaluations=max_evaluations, progress=progress)
@@ -265,18 +413,16 @@ def build_lap_table(car: Car, track: Track, strategy: str = "none", kers=DEFAULT
                          max_evaluations=max_evaluations, progress=progress)
 
     def change(fuel: float) -> dict:
-        t, f, k = strategy_lap(car, track, fuel, strategy, kers, rules)
+        exact = strategy_laps(car, track, fuel, strategy, kers, rules)
         ref = cheap(fuel)
-        return {"d_time": t - ref["lap_time"], "d_fuel": f - ref["lap_fuel"],
-                "kers_released": k}
+        return {f"d_{k}": exact[k] - ref[k] for k in TABLE_KEYS}
 
     done = table.evaluations
     corr = refine_table(f"{name}, change", change, fuel_min, top, points, tolerance,
                         min_width=CHANGE_MIN_WIDTH, max_evaluations=CHANGE_MAX_EVALUATIONS,
                         progress=None if progress is None else (lambda k: progress(done + k)))
     table.evaluations += corr.evaluations
-    for key, target in (("d_time", "lap_time"), ("d_fuel", "lap_fuel")):
-        table.values[target] = table.values[target] + np.interp(table.fuel, corr.fuel,
-                                                                corr.values[key])
-    table.values["kers_released"] = np.interp(table.fuel, corr.fuel, corr.values["kers_released"])
+    for key in TABLE_KEYS:
+        table.values[key] = table.values[key] + np.interp(table.fuel, corr.fuel,
+                                                          corr.values[f"d_{key}"])
     return table

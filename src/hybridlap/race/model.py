@@ -5,7 +5,11 @@ laps at whose end the car stops, the fuel at the start and the fuel added at
 each stop, and optionally a tyre compound per stint. Every lap is taken at its
 own fuel load from the lap tables (:mod:`hybridlap.race.lap_table`):
 
-* lap time and fuel of the flying lap for the KERS strategy (none, FCO, LTO);
+* lap time and fuel of the flying lap for the KERS strategy (none, FCO, LTO),
+  the store carried from lap to lap: the periodic lap, and what each of the
+  first :data:`~hybridlap.race.lap_table.TRANSITION_LAPS` laps adds to it as
+  the store settles from the layout's initial state (the pit laps carry the
+  store too: they drive the flying lap's deployment);
 * lap 1 starts from rest: the standing lap's extra time and fuel against the
   flying lap, from the car without deployment;
 * a stop at the end of lap k adds Δin at lap k's fuel, the stationary time for
@@ -34,7 +38,7 @@ from ..kers import DEFAULT_KERS, DEFAULT_RULES
 from ..solver.lap import kers_car, packed, run_kernel
 from ..track import Track
 from ..vehicle import Car
-from .lap_table import STRATEGIES, LapTable, build_lap_table, refine_table
+from .lap_table import TRANSITION_LAPS, STRATEGIES, LapTable, build_lap_table, refine_table
 from .pit import pit_geometry, pit_in_loss, pit_out_loss
 from .kernel import (C_ADDED, C_BURN, C_FLY, C_FUEL, C_IN, C_KERS, C_OUT, C_STAND, C_STAT,
                      C_TIME, C_TYRE, N_COLUMNS, race_kernel, stationary_time, stint_fuels)
@@ -183,30 +187,44 @@ class RaceModel:
         """The tables as the kernel takes them (see :mod:`hybridlap.race.kernel`)."""
         if self._arrays is None:
             t = self.tables
+            fly = t.flying.values
+
+            def rows(q):
+                return np.array([fly[f"extra_{q}_{j}"] for j in range(1, TRANSITION_LAPS + 1)])
             self._arrays = (t.flying.fuel, t.flying.lap_time, t.flying.lap_fuel,
                             t.flying.kers_released, t.standing.fuel,
                             t.standing.values["extra_time"], t.standing.values["extra_fuel"],
                             t.pit_in.fuel, t.pit_in.values["loss"], t.pit_out.fuel,
                             t.pit_out.values["loss"],
-                            self.settings.limits(self.tank, self.min_fuel))
+                            self.settings.limits(self.tank, self.min_fuel),
+                            rows("time"), rows("fuel"), rows("kers"))
         return self._arrays
+
+    @property
+    def limits(self) -> np.ndarray:
+        """The kernel's ``limits`` (:meth:`RaceSettings.limits`)."""
+        return self.arrays[11]
 
     def stationary(self, added):
         """Stationary time [s] of a stop that adds ``added`` [kg]."""
-        return float(stationary_time(float(added), self.arrays[-1]))
+        return float(stationary_time(float(added), self.limits))
 
-    def stint_fuels(self, first: bool = False, end_fuel: float | None = None) -> np.ndarray:
+    def stint_fuels(self, first: bool = False, end_fuel: float | None = None,
+                    start_lap: int | None = None) -> np.ndarray:
         """Fuel [kg] a stint of r = 0..laps laps needs at its start to end with
-        ``end_fuel`` (default the minimum); ``first`` when it starts from rest;
-        ``inf`` where it would not fit in the tank. Computed once per
-        (first, end fuel) and read-only."""
+        ``end_fuel`` (default the minimum); it starts on lap ``start_lap`` (1-based),
+        default lap 1 when ``first`` (from rest), else a lap after the first laps of
+        the race (whose store has settled); ``inf`` where it would not fit in the
+        tank. Computed once per (start lap, end fuel) and read-only."""
         end = self.min_fuel if end_fuel is None else float(end_fuel)
-        key = (bool(first), end)
+        start = 1 if first else (TRANSITION_LAPS + 1 if start_lap is None else int(start_lap))
+        start = min(max(start, 1), TRANSITION_LAPS + 1)
+        key = (start, end)
         cache = self._stint_fuels
         if key not in cache:
             a = self.arrays
             out = np.empty(self.laps + 1)
-            stint_fuels(self.laps, end, bool(first), a[0], a[2], a[4], a[6], self.tank, out)
+            stint_fuels(self.laps, end, start, a[0], a[2], a[4], a[6], a[13], self.tank, out)
             out.flags.writeable = False
             cache[key] = out
         return cache[key]
@@ -227,7 +245,7 @@ class RaceModel:
                               f"needs {len(bounds) - 1} values (one per stint)")
         loads = []
         for j, (a, b) in enumerate(zip(bounds, bounds[1:])):
-            need = float(self.stint_fuels(first=(j == 0), end_fuel=end_fuels[j])[b - a])
+            need = float(self.stint_fuels(end_fuel=end_fuels[j], start_lap=a + 1)[b - a])
             loads.append(need if j == 0 else need - float(end_fuels[j - 1]))
         return Strategy(stops, tuple(loads), tuple(compounds))
 

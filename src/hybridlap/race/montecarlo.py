@@ -288,7 +288,7 @@ class MonteCarloProblem:
                 if j > 0:
                     start_fuel[k, j] = out[a, C_FUEL]       # lap a + 1 starts stint j
                 end = float(out[b - 1, C_FUEL] - out[b - 1, C_BURN])
-                need[k, j] = m.stint_fuels(first=(j == 0), end_fuel=end)
+                need[k, j] = m.stint_fuels(end_fuel=end, start_lap=a + 1)
                 if s.compounds:
                     c = m.compounds[s.compounds[j]]
                     tyre[k, j] = (c.offset_s, c.degradation_s_per_lap, c.degradation_s_per_lap2)

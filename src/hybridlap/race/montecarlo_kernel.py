@@ -25,7 +25,8 @@ SC pit-loss factor, VSC pit-loss factor, reaction window K [laps] (0: none), rea
 to a VSC too (0/1), SC bunching (0/1), bunching gap [s].
 
 A lap of strategy k (see :mod:`hybridlap.race.model` for the green race):
-green, ``t = fly(f) + stand(f) + tyre(age) + noise``; under SC/VSC
+green, ``t = fly(f) + stand(f) + tr(f) + tyre(age) + noise`` (``stand`` on lap 1, ``tr``
+on the first laps, as in :func:`hybridlap.race.kernel.race_kernel`); under SC/VSC
 ``t = max(fly + stand + tyre, t_sc/vsc)`` and the lap burns the fuel factor
 times its green fuel. A stop adds the in-lap loss times the lap's pit-loss
 factor and the standstill (the longer of refuelling and the tyre change, plus
@@ -41,7 +42,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .kernel import _at, stationary_time
+from .kernel import _at, lap_burn, stationary_time
 
 P_T_SC, P_T_VSC, P_FUEL_SC, P_FUEL_VSC, P_PIT_SC, P_PIT_VSC, P_REACT, P_REACT_VSC, \
     P_BUNCH, P_GAP = range(10)
@@ -60,7 +61,7 @@ def _factor(phase, sc, vsc):
 @njit(cache=True)
 def mc_races(n_laps, phase, noise, pit_noise, fail_lap, stop_laps, n_stops, start_fuel, need,
              tyre, life, fly_x, fly_t, fly_f, st_x, st_t, st_f, in_x, in_l, out_x, out_l,
-             limits, params, out_time, out_stops, out_moved):
+             limits, tr_t, tr_f, tr_k, params, out_time, out_stops, out_moved):
     """Race every strategy over every draw (see the module); fills ``out_time``
     (S, K) [s], ``out_stops`` and ``out_moved`` (S, K)."""
     n_samples = phase.shape[0]
@@ -119,10 +120,11 @@ def mc_races(n_laps, phase, noise, pit_noise, fail_lap, stop_laps, n_stops, star
                 a = age[k]
                 green = _at(f, fly_x, fly_t) + tyre[k, stint, 0] + tyre[k, stint, 1] * a \
                     + tyre[k, stint, 2] * a * a
-                burn = _at(f, fly_x, fly_f)
+                burn = lap_burn(f, lap, fly_x, fly_f, st_x, st_f, tr_f)
                 if lap == 1:
                     green += _at(f, st_x, st_t)
-                    burn += _at(f, st_x, st_f)
+                if lap <= tr_t.shape[0]:
+                    green += _at(f, fly_x, tr_t[lap - 1])
                 if ph == 0:
                     t = green + noise[s, lap - 1]
                 else:
