@@ -41,8 +41,7 @@ import pandas as pd
 from ..compilation import run_clock, run_time
 from ..exceptions import ConfigError, InfeasibleError, input_error
 from ..kers import DEFAULT_KERS, DEFAULT_RULES
-from ..race.kernel import C_BURN, C_TIME, lap_burn
-from ..race.lap_table import TRANSITION_LAPS
+from ..race.kernel import C_BURN, C_TIME
 from ..race.model import RaceModel, Strategy
 from ..race.pit import pit_in_loss, pit_out_loss
 from ..validation import check_option, check_size
@@ -145,7 +144,8 @@ class RaceProblem:
             np.arange(0.0, reserve_max + 1e-9, float(reserve_step)))
         end = np.array([m.min_fuel + x for x in levels])
         n_r = len(end)
-        n_s = TRANSITION_LAPS + 1       # a stint starts on lap 1, ..., TRANSITION_LAPS, or later
+        n_s = max(m.transition_laps, 1) + 1   # a stint starts on lap 1, on one of the first
+        #                                     laps, or later
         times = np.full((n_s, n_r, n + 1), np.inf)
         start = np.full((n_s, n_r, n + 1), np.inf)
         loss_out = np.full((n_s, n_r, n + 1), np.inf)
@@ -325,30 +325,35 @@ def _stint_times(model: RaceModel, need: np.ndarray, start_lap: int,
     lap at its own fuel, with the standing start and the first laps' transition
     (:mod:`hybridlap.race.kernel`), without tyres and pit losses."""
     a = model.arrays
+    k = model.transition_laps
     n = need.shape[0] - 1
-    later = model.stint_fuels(end_fuel=end_fuel, start_lap=TRANSITION_LAPS + 1)
+    later = model.stint_fuels(end_fuel=end_fuel, start_lap=max(k, 1) + 1)
     ok = np.isfinite(later)
     # a settled stint of q laps: its laps start with later[q], later[q - 1], ..., later[1]
     t_lap = np.where(ok, np.interp(np.where(ok, later, 0.0), a[0], a[1]), np.inf)
     settled = np.concatenate(([0.0], np.cumsum(t_lap[1:])))
-    if start_lap > TRANSITION_LAPS:
+    if start_lap > max(k, 1):
         return settled
-    out = np.full(n + 1, np.inf)
+    r = np.arange(n + 1)
+    # the laps of the stint up to the last of the first laps (lap 1 is one of them)
+    special = np.minimum(r, max(k, 1) - start_lap + 1)
+    fuel = np.where(np.isfinite(need), need, 0.0).astype(float)
+    total = np.zeros(n + 1)
+    for o in range(int(special.max(initial=0))):
+        lap = start_lap + o
+        on = o < special
+        burn = np.interp(fuel, a[0], a[2])
+        t = np.interp(fuel, a[0], a[1])
+        if lap == 1:
+            t = t + np.interp(fuel, a[4], a[5])
+            burn = burn + np.interp(fuel, a[4], a[6])
+        if lap <= k:
+            t = t + np.interp(fuel, a[0], a[12][lap - 1])
+            burn = burn + np.interp(fuel, a[0], a[13][lap - 1])
+        total = np.where(on, total + t, total)
+        fuel = np.where(on, fuel - burn, fuel)
+    out = np.where(np.isfinite(need), total + settled[r - special], np.inf)
     out[0] = 0.0
-    last_special = max(TRANSITION_LAPS, 1)
-    for r in range(1, n + 1):
-        if not np.isfinite(need[r]):
-            continue
-        special = min(r, last_special - start_lap + 1)
-        fuel, total = float(need[r]), 0.0
-        for lap in range(start_lap, start_lap + special):
-            total += float(np.interp(fuel, a[0], a[1]))
-            if lap == 1:
-                total += float(np.interp(fuel, a[4], a[5]))
-            if lap <= TRANSITION_LAPS:
-                total += float(np.interp(fuel, a[0], a[12][lap - 1]))
-            fuel -= float(lap_burn(fuel, lap, a[0], a[2], a[4], a[6], a[13]))
-        out[r] = total + settled[r - special]
     return out
 
 

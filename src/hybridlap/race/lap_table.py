@@ -21,15 +21,16 @@ store where its deployment left it, and the next lap starts from there. At
 every fuel load the table therefore holds the strategy's *periodic* lap, the
 one that starts with the store in the state it ends in (found by driving the
 lap again and again from the race's initial state, :func:`carried_laps`), and
-the first :data:`TRANSITION_LAPS` laps of the race as their differences from
-it (``extra_time_j``, ``extra_fuel_j``, ``extra_kers_j`` for lap j): lap 1
-starts from the layout's initial state, lap 2 from where lap 1 ended at the
-same load, and so on. The LTO's plan empties the store within the lap on
-every circuit we tried, so the state the lap ends in no longer depends on the
-state it started in and the sequence reaches its periodic lap by lap 3 (to
-1e-5 s). The FCO is solved charge-sustaining (it ends the lap at least as full
-as it started) from the state it starts in, so from a full store it stays
-full.
+the laps of the race before it as their differences from it
+(``extra_time_j``, ``extra_fuel_j``, ``extra_kers_j`` for lap j; at most
+:data:`TRANSITION_LAPS`): lap 1 starts from the layout's initial state, lap 2
+from where lap 1 ended at the same load, and so on. With a 2009 store (400
+kJ released a lap from 500 kJ) the LTO's plan empties it within the lap, so
+the state the lap ends in no longer depends on the state it started in and the
+sequence reaches its periodic lap by lap 3; a 4 MJ battery that the plan
+drains by a few hundred kJ a lap takes tens of laps. The FCO is solved
+charge-sustaining (it ends the lap at least as full as it started) from the
+state it starts in, so from a full store it stays full.
 """
 
 from __future__ import annotations
@@ -51,9 +52,8 @@ log = logging.getLogger("hybridlap")
 STRATEGIES = ("none", "fco", "lto")
 CHANGE_MIN_WIDTH = 0.5        # narrowest interval of a KERS strategy's change table [kg]
 CHANGE_MAX_EVALUATIONS = 64   # optimiser runs at most for that table
-TRANSITION_LAPS = 3           # laps of the race tabulated on their own before the periodic lap
-PERIODIC_ITERATIONS = 12      # most laps driven in a row to find the periodic lap
-STATE_TOLERANCE = 1e-7        # store energy change [share of the usable energy] taken as periodic
+TRANSITION_LAPS = 40          # most laps of the race tabulated on their own before the periodic lap
+STATE_TOLERANCE = 1e-4        # store energy change [share of the usable energy] taken as periodic
 
 
 def transition_keys(laps: int = TRANSITION_LAPS) -> list[str]:
@@ -70,15 +70,15 @@ def carried_laps(lap_from: Callable[[float], tuple], energy: float, usable: floa
     time [s], fuel [kg], energy released [J], store energy at its end [J]). The first
     lap starts from ``energy`` [J], each later one from where the one before ended,
     until a lap ends where it started (within :data:`STATE_TOLERANCE` of ``usable``
-    [J]): that is the periodic lap. Returns its ``lap_time``, ``lap_fuel`` and
+    [J]), at most ``laps`` + 1 laps: that is the periodic lap. Returns its ``lap_time``, ``lap_fuel`` and
     ``kers_released``, its start energy ``periodic_energy`` [J], and for the first
     ``laps`` laps their differences from it (:func:`transition_keys`; zero once the
     sequence is periodic). Logs a warning when no periodic lap is reached within
-    :data:`PERIODIC_ITERATIONS` laps (the last lap is then taken).
+    ``laps`` + 1 laps (the last lap is then taken).
     """
     runs, starts = [], []
     e = float(energy)
-    for _ in range(PERIODIC_ITERATIONS):
+    for _ in range(laps + 1):
         r = lap_from(e)
         runs.append(r)
         starts.append(e)
@@ -88,7 +88,7 @@ def carried_laps(lap_from: Callable[[float], tuple], energy: float, usable: floa
     else:
         log.warning("race: %s: the store has not settled after %d laps in a row (it moves "
                     "%.3g J a lap); the last lap is taken as periodic", label,
-                    PERIODIC_ITERATIONS, runs[-1][3] - starts[-1])
+                    laps + 1, runs[-1][3] - starts[-1])
     per = runs[-1]
     out = {"lap_time": float(per[0]), "lap_fuel": float(per[1]), "kers_released": float(per[2])}
     for j in range(laps):
@@ -246,6 +246,23 @@ class LapTable:
     def kers_released(self) -> np.ndarray:
         return self.values["kers_released"]
 
+    @property
+    def transition_laps(self) -> int:
+        """How many first laps of the race differ from the periodic lap anywhere in the
+        table (the ``extra_*_j`` quantities, zero beyond)."""
+        k = 0
+        for j in range(1, TRANSITION_LAPS + 1):
+            if any(np.any(self.values.get(f"extra_{q}_{j}", 0.0) != 0.0)
+                   for q in ("time", "fuel", "kers")):
+                k = j
+        return k
+
+    def transition(self, quantity: str) -> np.ndarray:
+        """(transition laps, nodes): ``extra_<quantity>_j`` of the first laps [s, kg, J]."""
+        n = self.fuel.shape[0]
+        rows = [self.values[f"extra_{quantity}_{j}"] for j in range(1, self.transition_laps + 1)]
+        return np.array(rows, dtype=float).reshape(len(rows), n)
+
     def _check(self, fuel):
         f = np.asarray(fuel, dtype=float)
         lo, hi = self.fuel[0], self.fuel[-1]
@@ -256,10 +273,14 @@ class LapTable:
         return np.clip(f, lo, hi)
 
     def frame(self):
-        """The nodes as a pandas DataFrame (fuel_kg and each quantity)."""
+        """The nodes as a pandas DataFrame (fuel_kg and each quantity; of the first laps'
+        ``extra_*_j``, those of the :attr:`transition_laps` only)."""
         import pandas as pd
 
-        return pd.DataFrame({"fuel_kg": self.fuel, **{k: v for k, v in self.values.items()}})
+        k = self.transition_laps
+        keep = {key: v for key, v in self.values.items()
+                if not key.startswith("extra_") or int(key.rsplit("_", 1)[1]) <= k}
+        return pd.DataFrame({"fuel_kg": self.fuel, **keep})
 
 
 def refine_table(name: str, fun: Callable[[float], dict], fuel_min: float, fuel_max: float,

@@ -7,8 +7,7 @@ own fuel load from the lap tables (:mod:`hybridlap.race.lap_table`):
 
 * lap time and fuel of the flying lap for the KERS strategy (none, FCO, LTO),
   the store carried from lap to lap: the periodic lap, and what each of the
-  first :data:`~hybridlap.race.lap_table.TRANSITION_LAPS` laps adds to it as
-  the store settles from the layout's initial state (the pit laps carry the
+  first laps adds to it as the store settles from the layout's initial state (the pit laps carry the
   store too: they drive the flying lap's deployment);
 * lap 1 starts from rest: the standing lap's extra time and fuel against the
   flying lap, from the car without deployment;
@@ -38,7 +37,7 @@ from ..kers import DEFAULT_KERS, DEFAULT_RULES
 from ..solver.lap import kers_car, packed, run_kernel
 from ..track import Track
 from ..vehicle import Car
-from .lap_table import TRANSITION_LAPS, STRATEGIES, LapTable, build_lap_table, refine_table
+from .lap_table import STRATEGIES, LapTable, build_lap_table, refine_table
 from .pit import pit_geometry, pit_in_loss, pit_out_loss
 from .kernel import (C_ADDED, C_BURN, C_FLY, C_FUEL, C_IN, C_KERS, C_OUT, C_STAND, C_STAT,
                      C_TIME, C_TYRE, N_COLUMNS, race_kernel, stationary_time, stint_fuels)
@@ -187,18 +186,21 @@ class RaceModel:
         """The tables as the kernel takes them (see :mod:`hybridlap.race.kernel`)."""
         if self._arrays is None:
             t = self.tables
-            fly = t.flying.values
-
-            def rows(q):
-                return np.array([fly[f"extra_{q}_{j}"] for j in range(1, TRANSITION_LAPS + 1)])
             self._arrays = (t.flying.fuel, t.flying.lap_time, t.flying.lap_fuel,
                             t.flying.kers_released, t.standing.fuel,
                             t.standing.values["extra_time"], t.standing.values["extra_fuel"],
                             t.pit_in.fuel, t.pit_in.values["loss"], t.pit_out.fuel,
                             t.pit_out.values["loss"],
                             self.settings.limits(self.tank, self.min_fuel),
-                            rows("time"), rows("fuel"), rows("kers"))
+                            t.flying.transition("time"), t.flying.transition("fuel"),
+                            t.flying.transition("kers"))
         return self._arrays
+
+    @property
+    def transition_laps(self) -> int:
+        """Laps at the start of the race before the store settles to its periodic lap
+        (:attr:`LapTable.transition_laps` of the flying lap)."""
+        return self.tables.flying.transition_laps
 
     @property
     def limits(self) -> np.ndarray:
@@ -217,8 +219,9 @@ class RaceModel:
         the race (whose store has settled); ``inf`` where it would not fit in the
         tank. Computed once per (start lap, end fuel) and read-only."""
         end = self.min_fuel if end_fuel is None else float(end_fuel)
-        start = 1 if first else (TRANSITION_LAPS + 1 if start_lap is None else int(start_lap))
-        start = min(max(start, 1), TRANSITION_LAPS + 1)
+        settled = max(self.transition_laps, 1) + 1
+        start = 1 if first else (settled if start_lap is None else int(start_lap))
+        start = min(max(start, 1), settled)
         key = (start, end)
         cache = self._stint_fuels
         if key not in cache:
