@@ -133,3 +133,30 @@ def test_without_kers_the_race_by_hand_is_the_table_race(car, track):
         err.append(row.lap_time_s - t)
     assert model.transition_laps == 0
     assert np.max(np.abs(err)) < 2e-5, err
+
+
+def test_fco_reports_charge_sustaining_and_the_race_tables_use_it(car, track, capsys, tmp_path):
+    """The FCO says whether its lap can be repeated: from a full E2 store the free FCO
+    releases its 400 kJ and ends lower (not charge-sustaining, and ``hybridlap fco``
+    says so); the race's FCO lap is the charge-sustaining one, which ends full, so the
+    store it carries never changes."""
+    from hybridlap.cli import main
+    from hybridlap.race import build_lap_table
+    from hybridlap.race.lap_table import strategy_laps
+
+    fuel = 3.0
+    mass = car.mass.car_with_driver_kg + fuel
+    free = FCOProblem(car, track, kers="E2", mass=mass).solve()
+    held = FCOProblem(car, track, kers="E2", mass=mass, charge_sustaining=True).solve()
+    assert free.summary()["charge_sustaining"] is False and free.state_of_charge[-1] < 0.9
+    assert held.summary()["charge_sustaining"] is True and held.state_of_charge[-1] >= 1 - 1e-9
+    assert free.fuel_fco < held.fuel_fco - 1e-3        # the free saving is not repeatable
+    laps = strategy_laps(car, track, fuel, "fco", "E2")
+    assert laps["lap_fuel"] == pytest.approx(held.fuel_fco, rel=1e-12)
+    assert all(laps[k] == 0.0 for k in laps if k.startswith("extra_"))
+    table = build_lap_table(car, track, "fco", "E2", fuel_max=6.0)
+    assert table.lap_fuel_at(fuel) == pytest.approx(held.fuel_fco, rel=5e-4)
+    assert table.transition_laps == 0
+    assert main(["fco", "--track", "two-straights", "--step", "5", "--no-plots",
+                 "--out", str(tmp_path / "fco")]) == 0
+    assert "not charge sustaining" in capsys.readouterr().out
