@@ -483,7 +483,10 @@ class RaceResult:
 
     def lap_table_frame(self) -> pd.DataFrame:
         """The flying lap's table against the fuel on board (``lap_table.csv``): fuel [kg],
-        lap time [s], lap fuel [kg], KERS energy released [J]."""
+        the periodic lap's time [s], fuel [kg] and KERS energy released [J] (the store
+        carried from lap to lap), and what each of the race's first laps adds to them
+        while the store settles (``extra_time_j`` [s], ``extra_fuel_j`` [kg],
+        ``extra_kers_j`` [J]; none without KERS)."""
         return self.problem.model.tables.flying.frame()
 
     def plot(self) -> list:
