@@ -70,8 +70,8 @@ def carried_laps(lap_from: Callable[[float], tuple], energy: float, usable: floa
     time [s], fuel [kg], energy released [J], store energy at its end [J]). The first
     lap starts from ``energy`` [J], each later one from where the one before ended,
     until a lap ends where it started (within :data:`STATE_TOLERANCE` of ``usable``
-    [J]), at most ``laps`` + 1 laps: that is the periodic lap. Returns its ``lap_time``, ``lap_fuel`` and
-    ``kers_released``, its start energy ``periodic_energy`` [J], and for the first
+    [J]), at most ``laps`` + 1 laps: that is the periodic lap. Returns its
+    ``lap_time``, ``lap_fuel`` and ``kers_released``, its start energy ``periodic_energy`` [J], and for the first
     ``laps`` laps their differences from it (:func:`transition_keys`; zero once the
     sequence is periodic). Logs a warning when no periodic lap is reached within
     ``laps`` + 1 laps (the last lap is then taken).
