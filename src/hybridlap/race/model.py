@@ -5,7 +5,10 @@ laps at whose end the car stops, the fuel at the start and the fuel added at
 each stop, and optionally a tyre compound per stint. Every lap is taken at its
 own fuel load from the lap tables (:mod:`hybridlap.race.lap_table`):
 
-* lap time and fuel of the flying lap for the KERS strategy (none, FCO, LTO);
+* lap time and fuel of the flying lap for the KERS strategy (none, FCO, LTO),
+  the store carried from lap to lap: the periodic lap, and what each of the
+  first laps adds to it as the store settles from the layout's initial state (the pit laps carry the
+  store too: they drive the flying lap's deployment);
 * lap 1 starts from rest: the standing lap's extra time and fuel against the
   flying lap, from the car without deployment;
 * a stop at the end of lap k adds Δin at lap k's fuel, the stationary time for
@@ -188,25 +191,43 @@ class RaceModel:
                             t.standing.values["extra_time"], t.standing.values["extra_fuel"],
                             t.pit_in.fuel, t.pit_in.values["loss"], t.pit_out.fuel,
                             t.pit_out.values["loss"],
-                            self.settings.limits(self.tank, self.min_fuel))
+                            self.settings.limits(self.tank, self.min_fuel),
+                            t.flying.transition("time"), t.flying.transition("fuel"),
+                            t.flying.transition("kers"))
         return self._arrays
+
+    @property
+    def transition_laps(self) -> int:
+        """Laps at the start of the race before the store settles to its periodic lap
+        (:attr:`LapTable.transition_laps` of the flying lap)."""
+        return self.tables.flying.transition_laps
+
+    @property
+    def limits(self) -> np.ndarray:
+        """The kernel's ``limits`` (:meth:`RaceSettings.limits`)."""
+        return self.arrays[11]
 
     def stationary(self, added):
         """Stationary time [s] of a stop that adds ``added`` [kg]."""
-        return float(stationary_time(float(added), self.arrays[-1]))
+        return float(stationary_time(float(added), self.limits))
 
-    def stint_fuels(self, first: bool = False, end_fuel: float | None = None) -> np.ndarray:
+    def stint_fuels(self, first: bool = False, end_fuel: float | None = None,
+                    start_lap: int | None = None) -> np.ndarray:
         """Fuel [kg] a stint of r = 0..laps laps needs at its start to end with
-        ``end_fuel`` (default the minimum); ``first`` when it starts from rest;
-        ``inf`` where it would not fit in the tank. Computed once per
-        (first, end fuel) and read-only."""
+        ``end_fuel`` (default the minimum); it starts on lap ``start_lap`` (1-based),
+        default lap 1 when ``first`` (from rest), else a lap after the first laps of
+        the race (whose store has settled); ``inf`` where it would not fit in the
+        tank. Computed once per (start lap, end fuel) and read-only."""
         end = self.min_fuel if end_fuel is None else float(end_fuel)
-        key = (bool(first), end)
+        settled = max(self.transition_laps, 1) + 1
+        start = 1 if first else (settled if start_lap is None else int(start_lap))
+        start = min(max(start, 1), settled)
+        key = (start, end)
         cache = self._stint_fuels
         if key not in cache:
             a = self.arrays
             out = np.empty(self.laps + 1)
-            stint_fuels(self.laps, end, bool(first), a[0], a[2], a[4], a[6], self.tank, out)
+            stint_fuels(self.laps, end, start, a[0], a[2], a[4], a[6], a[13], self.tank, out)
             out.flags.writeable = False
             cache[key] = out
         return cache[key]
@@ -227,7 +248,7 @@ class RaceModel:
                               f"needs {len(bounds) - 1} values (one per stint)")
         loads = []
         for j, (a, b) in enumerate(zip(bounds, bounds[1:])):
-            need = float(self.stint_fuels(first=(j == 0), end_fuel=end_fuels[j])[b - a])
+            need = float(self.stint_fuels(end_fuel=end_fuels[j], start_lap=a + 1)[b - a])
             loads.append(need if j == 0 else need - float(end_fuels[j - 1]))
         return Strategy(stops, tuple(loads), tuple(compounds))
 
