@@ -249,7 +249,9 @@ def plan_cases() -> list[Case]:
         "nan distance": "distance_m,power_kw\nnan,60\n500,60\n",
         "binary": bytes(range(200)),
     }.items():
-        fail = name not in ("huge power", "negative power")   # < 0: a harvest request
+        # < 0: a harvest request; inf: as much as the rules and the hardware allow (the
+        # plan CSV's documented meaning, README "The power units")
+        fail = name not in ("huge power", "negative power", "inf power")
         cases.append(Case("plan", f"CSV {name}", argv + ["{dir}/plan.csv"], {"plan.csv": text},
                           must_fail=fail))
     return cases
