@@ -37,7 +37,7 @@ from __future__ import annotations
 
 import logging
 from dataclasses import dataclass, field
-from typing import Callable
+from typing import Callable, Iterable
 
 import numpy as np
 
@@ -286,18 +286,22 @@ class LapTable:
 def refine_table(name: str, fun: Callable[[float], dict], fuel_min: float, fuel_max: float,
                  points: int = 9, tolerance: float = 2.5e-4, fuel_tolerance: float = 5e-5,
                  min_width: float = 2e-3, max_evaluations: int = 2000,
-                 progress: Callable[[int], None] | None = None) -> LapTable:
+                 progress: Callable[[int], None] | None = None,
+                 breaks: Iterable[float] = ()) -> LapTable:
     """Tabulate ``fun(fuel) -> {quantity: value}`` adaptively (see the module).
 
     The first quantity is checked to ``tolerance`` (absolute) and a quantity
-    named ``lap_fuel``, if present, to ``fuel_tolerance`` of itself.
+    named ``lap_fuel``, if present, to ``fuel_tolerance`` of itself. ``breaks``
+    [kg] are nodes besides the ``points`` equal ones (both sides of a known
+    step, so that no interval of the table straddles it).
     """
     if int(points) != points or points < 2:
         raise input_error(ConfigError, "race", "table points", points, "must be an integer >= 2")
     if not (0.0 <= fuel_min < fuel_max):
         raise input_error(ConfigError, "race", "fuel range", (fuel_min, fuel_max),
                           "needs 0 <= fuel_min < fuel_max")
-    xs = list(np.linspace(fuel_min, fuel_max, int(points)))
+    xs = sorted(set(np.linspace(fuel_min, fuel_max, int(points))) |
+                {float(x) for x in breaks if fuel_min < x < fuel_max})
     rows = {}
     evals = 0
 
@@ -439,9 +443,16 @@ def build_lap_table(car: Car, track: Track, strategy: str = "none", kers=DEFAULT
         return {f"d_{k}": exact[k] - ref[k] for k in TABLE_KEYS}
 
     done = table.evaluations
+    # the reference's steps (its plan's discrete events at some loads: a gear held before
+    # a braking point, a zone where the store runs empty) are not the optimum's, so the
+    # change steps there too: it is evaluated on both sides of each, and interpolated
+    # between them only
+    breaks = [x for step in table.steps for x in step]
     corr = refine_table(f"{name}, change", change, fuel_min, top, points, tolerance,
-                        min_width=CHANGE_MIN_WIDTH, max_evaluations=CHANGE_MAX_EVALUATIONS,
-                        progress=None if progress is None else (lambda k: progress(done + k)))
+                        min_width=CHANGE_MIN_WIDTH,
+                        max_evaluations=CHANGE_MAX_EVALUATIONS + len(breaks),
+                        progress=None if progress is None else (lambda k: progress(done + k)),
+                        breaks=breaks)
     table.evaluations += corr.evaluations
     for key in TABLE_KEYS:
         table.values[key] = table.values[key] + np.interp(table.fuel, corr.fuel,
