@@ -508,6 +508,37 @@ def reduction_floor(kers, period, p_prev, p_top, dt_prev):
 
 
 @njit(**KERNEL)
+def pass_start(start, state, vb, out, kers, kout):
+    """The start of a forward pass: the speed at ``start.node`` [m/s] (capped by the
+    envelope ``vb`` and the kernels' minimum speed), recorded in ``out``; the KERS
+    state (stored energy, released, recovered [J]; zeros without KERS) and whether
+    the pass may stop where it joins an earlier one (without KERS only)."""
+    i = start.node
+    v = start.speed if start.speed < vb[i] else vb[i]
+    if v < MIN_SPEED:
+        v = MIN_SPEED
+    out.speed[i] = v
+    out.clamped[i] = 1 if v >= vb[i] else 0
+    energy, released, recovered = 0.0, 0.0, 0.0
+    check_join = start.join.shape[0] == vb.shape[0]
+    if kers is not None:
+        energy, released, recovered = state
+        kout.zone_spent[:] = 0.0
+        kout.store_energy[i] = energy
+        check_join = False
+    return v, energy, released, recovered, check_join
+
+
+@njit(**KERNEL)
+def power_period(p_now, period, p_top, mode, dt):
+    """C5.12's bookkeeping after a segment whose MGU-K power at the wheels was ``p_now``
+    [W] and time ``dt`` [s]: whether the next segment continues a full-throttle period
+    (this one drove), its last power and the period's highest [W], and ``dt``."""
+    p_top = p_now if (not period or p_now > p_top) else p_top
+    return mode == MODE_TRACTION, p_now, p_top, dt
+
+
+@njit(**KERNEL)
 def forward_pass(track, car, kers, plan, start, state, buffers):
     """Forward traction pass merged with the braking envelope, with optional KERS.
 
@@ -554,27 +585,13 @@ def forward_pass(track, car, kers, plan, start, state, buffers):
     ds = track.segment_length
     two_ds = 2.0 * ds
     vb = env.speed
-    i_start = start.node
-    v = start.speed if start.speed < vb[i_start] else vb[i_start]
-    if v < MIN_SPEED:
-        v = MIN_SPEED
-    out.speed[i_start] = v
-    out.clamped[i_start] = 1 if v >= vb[i_start] else 0
-    energy, released, recovered = 0.0, 0.0, 0.0
-    check_join = start.join.shape[0] == n + 1
-    if kers is not None:
-        energy, released, recovered = state
-        kout.zone_spent[:] = 0.0
-        kout.store_energy[i_start] = energy
-        check_join = False
+    v, energy, released, recovered, check_join = pass_start(start, state, vb, out, kers, kout)
     lifting = plan.lift_coast.shape[0] == n
     # Straight Mode: in the plan's zones, once the switching time has run since the car
     # entered the zone (or left a braking segment inside it), on segments it drives
     straight_on = car.straight_mode and plan.straight_zone.shape[0] == n
     zone_time = 0.0
-    mguh = False
-    if kers is not None:
-        mguh = kers.rules.mguh_allowed and car.mguh_share > 0.0
+    mguh = kers is not None and kers.rules.mguh_allowed and car.mguh_share > 0.0
     # C5.12: the full-throttle period, the MGU-K's last power and the period's highest [W]
     period = variable(False)
     p_prev, p_top, dt_prev = 0.0, 0.0, 0.0
@@ -583,7 +600,7 @@ def forward_pass(track, car, kers, plan, start, state, buffers):
     g = variable(0)
     timer = 0.0
     dv_prev = 0.0
-    i = i_start
+    i = start.node
     while i < n:
         if kers is not None and fresh and not driving and out.clamped[i] == 1 and \
                 start.stop_after < 0 and ref.resume[i] > i:
@@ -593,8 +610,7 @@ def forward_pass(track, car, kers, plan, start, state, buffers):
                                               recovered, out, kout)
             v, g, timer, i = ref.lap.speed[j], ref.lap.gear[j - 1], 0.0, j
             # (the copied segments start after braking and use no MGU-K power)
-            period = ref.lap.mode[j - 1] == MODE_TRACTION
-            p_prev, p_top = 0.0, 0.0
+            period, p_prev, p_top = ref.lap.mode[j - 1] == MODE_TRACTION, 0.0, 0.0
             dt_prev = 2.0 * ds / (ref.lap.speed[j - 1] + v)
             continue
         ve = v + 0.5 * dv_prev
@@ -604,8 +620,7 @@ def forward_pass(track, car, kers, plan, start, state, buffers):
         vcap = vb[i + 1]
         hold = upshift_held(i, v, dv_prev, g, vb, car, ds)
         # quick test: if even coasting overshoots the envelope, this segment brakes
-        gb = braking_gear(v, car.braking_road_speed) if fresh \
-            else g
+        gb = braking_gear(v, car.braking_road_speed) if fresh else g
         kforce, w, part, timer_next = 0.0, 0.0, 0.0, 0.0
         shifted, clipped, straight, lift_seg = False, False, False, False
         kmode = KMODE_NONE
@@ -630,9 +645,8 @@ def forward_pass(track, car, kers, plan, start, state, buffers):
             zone_left = math.inf
             if kers is not None and plan.budget_zone[i] >= 0:
                 zone_left = plan.budget[plan.budget_zone[i]] - kout.zone_spent[plan.budget_zone[i]]
-            floor = -math.inf
-            if kers is not None:
-                floor = reduction_floor(kers, period, p_prev, p_top, dt_prev)
+            floor = -math.inf if kers is None else reduction_floor(kers, period, p_prev, p_top,
+                                                                   dt_prev)
             g, timer, meq, w, favail, fx, kforce, vn, shifted, timer_next, part, clipped = drive(
                 v, ve, i, g, timer, fresh, driving, hold, forces, track, car, kers, plan,
                 zone_left, (energy, released, recovered), floor)
@@ -648,10 +662,8 @@ def forward_pass(track, car, kers, plan, start, state, buffers):
                 forces, (energy, released, recovered), mguh, track, car, kers, plan, kout)
             if lift_seg:        # a lift's engine braking, also where the MGU-K harvests nothing
                 kout.engine_brake_force[i] = kforce - fx
-            p_now = kout.kers_force[i] * 0.5 * (v + vn)
-            p_top = p_now if (not period or p_now > p_top) else p_top
-            period = mode == MODE_TRACTION
-            p_prev, dt_prev = p_now, dt
+            period, p_prev, p_top, dt_prev = power_period(kout.kers_force[i] * 0.5 * (v + vn),
+                                                          period, p_top, mode, dt)
         record_segment(out, i, vn, ve, g, fx, favail, forces[3], mode)
         out.aero_mode[i] = 1 if (straight and mode != MODE_BRAKING) else 0
         if straight_on:
