@@ -36,6 +36,7 @@ state it starts in, so from a full store it stays full.
 from __future__ import annotations
 
 import logging
+from collections import deque
 from dataclasses import dataclass, field
 from typing import Callable, Iterable
 
@@ -317,10 +318,13 @@ def refine_table(name: str, fun: Callable[[float], dict], fuel_min: float, fuel_
     for x in xs:
         get(x)
     first = next(iter(rows[xs[0]]))
-    stack = list(zip(xs[:-1], xs[1:]))
+    # breadth first: within ``max_evaluations`` the widest intervals are refined first, over
+    # the whole range (the points evaluated are the same whatever the order when the
+    # budget is not reached)
+    queue = deque(zip(xs[:-1], xs[1:]))
     steps = []
-    while stack and evals < max_evaluations:
-        a, b = stack.pop()
+    while queue and evals < max_evaluations:
+        a, b = queue.popleft()
         if b - a <= min_width:
             continue
         m = 0.5 * (a + b)
@@ -332,7 +336,7 @@ def refine_table(name: str, fun: Callable[[float], dict], fuel_min: float, fuel_
         if bad:
             if 0.5 * (b - a) <= min_width:
                 steps.append((a, b))
-            stack.extend([(a, m), (m, b)])
+            queue.extend([(a, m), (m, b)])
     fuel = np.array(sorted(rows))
     values = {k: np.array([rows[x][k] for x in fuel]) for k in rows[xs[0]]}
     return LapTable(name, fuel, values, tolerance, _merge(steps), evals)
