@@ -11,6 +11,7 @@ import math
 from pathlib import Path
 
 import numpy as np
+from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 from scipy.optimize import brentq, minimize_scalar
 
@@ -457,3 +458,16 @@ class Reference:
                 return float(y[0]), t
             y[1] = np.nextafter(y[1], 0.0)     # just below the shift speed: next gear down
         raise AssertionError("the reference braking run did not finish")
+
+
+def random_signed_request(draw, n: int) -> np.ndarray:
+    """A random signed MGU-K request per segment [W] for hypothesis' ``draw``: up to 8
+    pieces, each ±400 kW, ±inf (all allowed) or 0, over ``n`` segments."""
+    pieces = draw(st.integers(min_value=1, max_value=8))
+    cuts = sorted(draw(st.lists(st.integers(0, n - 1), min_size=pieces, max_size=pieces,
+                                unique=True)))
+    request = np.zeros(n)
+    values = st.one_of(st.floats(-400e3, 400e3), st.sampled_from([np.inf, -np.inf, 0.0]))
+    for j, c in enumerate(cuts):
+        request[c:cuts[j + 1] if j + 1 < len(cuts) else n] = draw(values)
+    return request

@@ -31,7 +31,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import hybridlap as hl
-from helpers import DATABASE, G, Reference
+from helpers import DATABASE, G, Reference, random_signed_request
 from hybridlap.kers import load_kers
 from hybridlap.kers.plan import power_plan
 from hybridlap.solver.records import (KMODE_BRAKING, KMODE_DRIVE_HARVEST, KMODE_LIFT_COAST,
@@ -186,14 +186,7 @@ def check_lap(lap, layout):
 
 def signed_plan(draw, n, ds):
     """A random signed plan: up to 8 pieces of power (±400 kW, ±inf, 0) per segment."""
-    pieces = draw(st.integers(min_value=1, max_value=8))
-    cuts = sorted(draw(st.lists(st.integers(0, n - 1), min_size=pieces, max_size=pieces,
-                                unique=True)))
-    request = np.zeros(n)
-    values = st.one_of(st.floats(-400e3, 400e3), st.sampled_from([np.inf, -np.inf, 0.0]))
-    for j, c in enumerate(cuts):
-        request[c:cuts[j + 1] if j + 1 < len(cuts) else n] = draw(values)
-    return power_plan(request, "random signed")
+    return power_plan(random_signed_request(draw, n), "random signed")
 
 
 def lift_zones(draw, lap, ds):

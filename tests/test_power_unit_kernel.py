@@ -19,7 +19,7 @@ from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 
 import hybridlap as hl
-from helpers import DATABASE, Reference, write_drag_strip
+from helpers import DATABASE, Reference, random_signed_request, write_drag_strip
 from hybridlap.kers import load_rules
 from hybridlap.kers.plan import DeploymentPlan, power_plan, read_power_csv, write_plan_csv
 from hybridlap.models.kers import harvest_limit
@@ -337,14 +337,7 @@ def _mechanical_balance(lap):
 
 
 def _random_plan(draw, n, ds, braking_starts):
-    pieces = draw(st.integers(min_value=1, max_value=8))
-    cuts = sorted(draw(st.lists(st.integers(0, n - 1), min_size=pieces, max_size=pieces,
-                                unique=True)))
-    request = np.zeros(n)
-    values = st.one_of(st.floats(-400e3, 400e3), st.sampled_from([np.inf, -np.inf, 0.0]))
-    for j, c in enumerate(cuts):
-        end = cuts[j + 1] if j + 1 < len(cuts) else n
-        request[c:end] = draw(values)
+    request = random_signed_request(draw, n)
     mode, starts = braking_starts
     lift = np.zeros(n, dtype=np.int8)
     for b in draw(st.lists(st.sampled_from(list(starts)), max_size=3, unique=True)):
