@@ -257,8 +257,9 @@ def upshift_held(i, v, dv, g, vb, car, ds):
     not finish (its torque cut lasts ``car.shift_time``) before the car shifts
     down again. The car meets the braking envelope ``vb`` (N+1 node speeds
     [m/s]) where the envelope falls (a braking zone or a tightening corner,
-    not a corner's constant limit) to its speed, estimated as ``v`` plus the last segment's gain ``dv`` [m/s] per
-    segment (the speed falls ahead only by braking); the test looks over the
+    not a corner's constant limit) to its speed, estimated as ``v`` plus the
+    last segment's gain ``dv`` [m/s] per segment (the speed falls ahead only
+    by braking); the test looks over the
     distance covered in a shift time at ``v`` plus two segments of ``ds`` [m].
     Only near the upshift speed (within 2 %) is it asked.
     """
