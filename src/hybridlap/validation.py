@@ -459,6 +459,7 @@ RANGES: dict[str, dict[str, Range]] = {
         "power_kw": _r(-10000, 10000, "kW", "requested machine power, signed: > 0 deploys, "
                        "< 0 harvests (the rules and the machine cap it); inf / -inf: as much "
                        "as allowed"),
+        "budget_kj": _r(0, 100000, "kJ", "a zone budget's energy at the rule's release point"),
     },
     "TelemetryCSV": {
         "distance": _r(0, 100000, "m", "distance along the lap"),

@@ -7,6 +7,7 @@ import math
 from pathlib import Path
 
 from ..exceptions import ConfigError, input_error
+from ..optimisers import energy as energy_opt
 from ..optimisers import lto as lto_opt
 from ..units import format_lap_time
 from .options import (integer, number, ranged_option, add_kers_group_arguments, add_report_argument, drop_unkept_plots, add_output_arguments, choice_option,
@@ -21,6 +22,9 @@ DEFAULT_LTO_OUT = Path("hybridlap-out") / "lto"
 
 LTO_FILES = ("lto_channels.csv", "zones.csv", "heuristics.csv", "summary.json", "plan.txt",
              "lto.png", "report.html")
+ENERGY_FILES = ("energy_channels.csv", "zones.csv", "baselines.csv", "summary.json", "plan.csv",
+                "energy.png")
+"""What ``hybridlap lto --mode`` writes."""
 
 
 def plan_text(result) -> str:
@@ -52,6 +56,19 @@ def _lto_arguments(parser: argparse.ArgumentParser) -> None:
     resolution_kj = d.resolution / 1e3
     group.add_argument("--resolution", type=number, default=None, metavar="KJ",
                        help=f"exact method: energy grid [kJ] (default {resolution_kj:g})")
+    e = energy_opt.DEFAULTS
+    group.add_argument("--mode", default=None, metavar="M",
+                       help="energy management with deployment and harvesting chosen "
+                            "together (the 2014 and 2026 rules): qualifying (from "
+                            "--initial-soc, default a full store, ending anywhere) or "
+                            "sustaining (ending where it started; the start is chosen unless "
+                            "--initial-soc is given); deployment budgets on --resolution "
+                            f"(default {e.unit / 1e3:g} kJ with --mode)")
+    group.add_argument("--initial-soc", type=number, default=None, metavar="X",
+                       help="with --mode: state of charge at the start, 0..1")
+    group.add_argument("--state-resolution", type=number, default=None, metavar="KJ",
+                       help="with --mode: the stored-energy grid of the programme [kJ] "
+                            f"(default {e.state_unit / 1e3:g})")
     group.add_argument("--workers", type=integer, default=None, metavar="N",
                        help="brute force: processes (default the machine's cores)")
     group.add_argument("--compare-heuristics", action="store_true",
@@ -138,6 +155,12 @@ def cmd_lto(args: argparse.Namespace) -> int:
     """
     from ..optimisers.lto import LTOProblem
 
+    if args.mode is not None:
+        return _energy_lto(args)
+    for option in ("initial_soc", "state_resolution"):
+        if getattr(args, option) is not None:
+            raise input_error(ConfigError, f"option --{option.replace('_', '-')}", option,
+                              getattr(args, option), "is only for --mode")
     target = Path(args.out)
     check_output_target(target, LTO_FILES)
     opts = _lto_options(args)
@@ -211,3 +234,97 @@ def _print_lto(result, sm: dict, zones, comparison, plots: bool) -> None:
     files = "lto_channels.csv, zones.csv" + (", heuristics.csv" if comparison is not None
                                              else "") + ", summary.json, plan.txt"
     console.print(f"wrote {files}{', lto.png' if plots else ''} to {sm['output_dir']}")
+
+
+def _energy_options(args: argparse.Namespace) -> dict:
+    """The validated ``--mode`` options as ``EnergyProblem`` keywords."""
+    d = energy_opt.DEFAULTS
+    mode = choice_option(args.mode, "mode", energy_opt.MODES)
+    if args.method != lto_opt.DEFAULTS.method:
+        raise input_error(ConfigError, "option --method", "method", args.method,
+                          "is not for --mode (the energy optimiser is its own method)")
+    for option in ("zones", "energy_unit", "workers"):
+        if getattr(args, option) is not None:
+            raise input_error(ConfigError, f"option --{option.replace('_', '-')}", option,
+                              getattr(args, option), "is not for --mode")
+    if args.compare_heuristics:
+        raise input_error(ConfigError, "option --compare-heuristics", "compare_heuristics",
+                          True, "is not for --mode (its baselines are always compared)")
+    unit = d.unit if args.resolution is None else ranged_option(args.resolution,
+                                                                "resolution") * 1e3
+    state = d.state_unit if args.state_resolution is None else ranged_option(
+        args.state_resolution, "resolution") * 1e3
+    soc = None if args.initial_soc is None else ranged_option(args.initial_soc, "initial-soc")
+    return {"mode": mode, "unit": unit, "state_unit": state, "soc_start": soc}
+
+
+def _energy_lto(args: argparse.Namespace) -> int:
+    """``hybridlap lto --mode``: the energy optimiser (:mod:`hybridlap.optimisers.energy`)."""
+    from ..optimisers.energy import EnergyProblem
+
+    target = Path(args.out)
+    check_output_target(target, ENERGY_FILES)
+    opts = _energy_options(args)
+    layout, rules = load_kers_options(args)
+    car, track = load_car_and_track(args)
+    problem = EnergyProblem(car, track, kers=layout, rules=rules, **opts)
+    result = problem.solve()
+    summary = dict(result.summary())
+    zones = result.zone_frame()
+    summary["zones"] = zones.round(4).to_dict(orient="records")
+    summary["step_m"] = float(track.step)
+    # the exact start, so that the plan replays to the same lap (hybridlap lap --plan)
+    summary["initial_soc"] = float(result.soc_start)
+    summary["replay"] = (f"hybridlap lap --car {args.car} --track {args.track} --step "
+                         f"{track.step!r} --kers {result.problem.lto.layout.name} --rules "
+                         f"{result.problem.lto.rule_set.name} --plan plan.csv --initial-soc "
+                         f"{float(result.soc_start)!r}")
+    summary["output_dir"] = str(target.absolute())
+    summary["settings_changed"] = settings_record(args)
+    plots = not args.no_plots
+    with staged_output(target, owned=ENERGY_FILES) as folder:
+        write_csv(result.to_frame(), folder / "energy_channels.csv")
+        write_csv(zones, folder / "zones.csv")
+        write_json(folder / "summary.json", summary)
+        result.write_plan(folder / "plan.csv")
+        if plots:
+            from .. import plotting
+
+            plotting.save(plotting.plot_energy_strategy(result.lap), folder / "energy.png")
+        drop_unkept_plots(folder, ["energy.png"], plots)
+    if args.json:
+        emit_json(summary)
+    else:
+        _print_energy(result, summary, zones, plots)
+    return EXIT_OK
+
+
+def _print_energy(result, sm: dict, zones, plots: bool) -> None:
+    console = rich_console(min_width=100)
+    by = sm["harvested_by_mode_mj"]
+    rows = [
+        ("mode", sm["mode"], ""),
+        ("lap time", format_lap_time(result.lap_time), "m:ss.sss"),
+        ("lap time, no deployment", format_lap_time(sm["lap_time_no_kers_s"]),
+         "m:ss.sss (same car, store idle)"),
+        ("deployed", f"{sm['deployed_mj']:.3f}", "MJ at the wheels"),
+        ("harvested", f"{sm['harvested_mj']:.3f}",
+         f"MJ (braking {by['braking']:.3f}, super-clip {by['superclip']:.3f}, "
+         f"lift-and-coast {by['lift_coast']:.3f})"),
+        ("super-clipping", f"{sm['superclip_m']:.0f}", "m"),
+        ("lift-and-coast", f"{sm['lift_coast_m']:.0f}", "m"),
+        ("store", f"{sm['soc_start_mj']:.3f} \u2192 {sm['soc_end_mj']:.3f}", "MJ"),
+        ("marginal value", f"{sm['marginal_s_per_mj']:.3f}", "s/MJ"),
+        ("runtime", f"{result.runtime:.3f}", "s"),
+    ]
+    console.print(quantity_table(f"energy management \u2014 {sm['car']} on {sm['track']}, "
+                                 f"{sm['rules']}", rows))
+    print_frame(zones, "per traction zone", [
+        ("zone", "zone", "{:.0f}"), ("net_mj", "net\n[MJ]", "{:+.3f}"),
+        ("deployed_mj", "deployed\n[MJ]", "{:.3f}"), ("braking_mj", "braking\n[MJ]", "{:.3f}"),
+        ("superclip_mj", "super-clip\n[MJ]", "{:.3f}"),
+        ("lift_coast_mj", "lift\n[MJ]", "{:.3f}"),
+        ("time_gained_s", "gained\n[s]", "{:+.3f}"),
+        ("marginal_s_per_mj", "marginal\n[s/MJ]", "{:.3f}")])
+    console.print(f"wrote energy_channels.csv, zones.csv, summary.json, plan.csv"
+                  f"{', energy.png' if plots else ''} to {sm['output_dir']}")

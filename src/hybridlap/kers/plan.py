@@ -183,7 +183,13 @@ def everywhere_plan(n: int) -> DeploymentPlan:
 
 
 PLAN_COLUMNS = ("distance_m", "power_kw")
-"""The plan CSV's required columns; ``lift_coast`` (0 or 1) is optional."""
+"""The plan CSV's required columns; ``lift_coast`` (0 or 1) is optional, and so are the
+budget columns :data:`BUDGET_COLUMNS`."""
+BUDGET_COLUMNS = ("budget", "budget_kj", "skip_saturated")
+"""The plan CSV's optional budget columns, all three or none: the budget a row's
+segments deploy under (an integer from 0, -1 for none), that budget's energy [kJ, at the
+rule's release point; the same on every row of the budget] and 1 where the plan skips the
+segments where the engine alone saturates the rear tyres (the same on every row)."""
 
 
 def read_power_csv(path: Path, distance: np.ndarray) -> DeploymentPlan:
@@ -214,7 +220,13 @@ def read_power_csv(path: Path, distance: np.ndarray) -> DeploymentPlan:
         raise input_error(ConfigError, path, "file", str(path), "has no header distance_m,power_kw")
     header = [h.strip() for h in rows[0]]
     columns = {}
-    for col in PLAN_COLUMNS + (("lift_coast",) if "lift_coast" in header else ()):
+    budgets = [c for c in BUDGET_COLUMNS if c in header]
+    if budgets and len(budgets) != len(BUDGET_COLUMNS):
+        missing = [c for c in BUDGET_COLUMNS if c not in header]
+        raise input_error(ConfigError, path, missing[0], "(missing)",
+                          f"the budget columns {', '.join(BUDGET_COLUMNS)} go together")
+    for col in (PLAN_COLUMNS + (("lift_coast",) if "lift_coast" in header else ())
+                + tuple(budgets)):
         if col not in header:
             raise input_error(ConfigError, path, col, "(missing)", "column required")
         columns[col] = header.index(col)
@@ -230,10 +242,16 @@ def read_power_csv(path: Path, distance: np.ndarray) -> DeploymentPlan:
             if col == "power_kw" and cell in ("inf", "-inf"):
                 values[col][k] = float(cell)         # as much as allowed
                 continue
-            if col == "lift_coast":
+            if col in ("lift_coast", "skip_saturated"):
                 if cell not in ("0", "1"):
-                    raise input_error(ConfigError, path, f"row {k + 2}, lift_coast",
+                    raise input_error(ConfigError, path, f"row {k + 2}, {col}",
                                       cell or "(empty)", "must be 0 or 1")
+                values[col][k] = float(cell)
+                continue
+            if col == "budget":
+                if not (cell.lstrip("-").isdigit() and -1 <= int(cell) < 100000):
+                    raise input_error(ConfigError, path, f"row {k + 2}, budget",
+                                      cell or "(empty)", "must be an integer from -1 to 99999")
                 values[col][k] = float(cell)
                 continue
             value = parse_number(row[j])
@@ -256,23 +274,60 @@ def read_power_csv(path: Path, distance: np.ndarray) -> DeploymentPlan:
     if "lift_coast" in values:
         lc = values["lift_coast"]
         lift = np.where(inside, lc[np.clip(idx, 0, None)], 0).astype(np.int8)
-    return power_plan(request, f"power request from {Path(path).name}", lift)
+    plan = power_plan(request, f"power request from {Path(path).name}", lift)
+    if "budget" in values:
+        plan = _budgets_from_rows(path, plan, values, idx, inside)
+    return plan
+
+
+def _budgets_from_rows(path, plan: DeploymentPlan, values: dict, idx: np.ndarray,
+                       inside: np.ndarray) -> DeploymentPlan:
+    """The plan CSV's budget columns (:data:`BUDGET_COLUMNS`) on ``plan``."""
+    ids = values["budget"].astype(np.int64)
+    energy = values["budget_kj"] * 1e3
+    skip = values["skip_saturated"]
+    if np.any(skip != skip[0]):
+        k = int(np.argmax(skip != skip[0]))
+        raise input_error(ConfigError, path, f"row {k + 2}, skip_saturated", int(skip[k]),
+                          "must be the same on every row")
+    budget = np.zeros(int(ids.max()) + 1 if ids.max() >= 0 else 0)
+    seen = np.zeros(budget.size, dtype=bool)
+    for k, (b, e) in enumerate(zip(ids, energy)):
+        if b < 0:
+            continue
+        if seen[b] and e != budget[b]:
+            raise input_error(ConfigError, path, f"row {k + 2}, budget_kj", e / 1e3,
+                              f"budget {b} has {budget[b] / 1e3!r} kJ on an earlier row")
+        budget[b], seen[b] = e, True
+    zone = np.where(inside, ids[np.clip(idx, 0, None)], -1).astype(np.int64)
+    return dataclasses.replace(plan, budget_zone=zone, budget=budget,
+                               skip_saturated=bool(skip[0]))
 
 
 def write_plan_csv(plan: DeploymentPlan, distance: np.ndarray, path: Path) -> Path:
     """Write ``plan`` as a plan CSV (:func:`read_power_csv`): a row wherever the request
     or the lift-and-coast flag changes, at the segment's start distance [m] (``distance``,
     the track's N+1 node distances). Reading the file back on the same track and step
-    gives the same plan. A zone budget is not written (the CSV has no such column)."""
+    gives the same plan. A plan with zone budgets also gets the budget columns
+    (:data:`BUDGET_COLUMNS`); a zone plan's line split is not written (share it first,
+    :func:`hybridlap.solver.lap.split_at_line`)."""
     req = np.asarray(plan.request, dtype=float)
     n = req.size
     lift = (np.asarray(plan.lift_coast, dtype=np.int8) if plan.lift_coast.shape[0] == n
             else np.zeros(n, dtype=np.int8))
+    zone = np.asarray(plan.budget_zone, dtype=np.int64)
+    budgets = plan.budget.size > 0 and bool(np.any(zone >= 0))
     change = np.ones(n, dtype=bool)
-    change[1:] = (req[1:] != req[:-1]) | (lift[1:] != lift[:-1])
+    change[1:] = (req[1:] != req[:-1]) | (lift[1:] != lift[:-1]) | (zone[1:] != zone[:-1])
     rows = np.flatnonzero(change)
     df = pd.DataFrame({"distance_m": np.asarray(distance[:n], dtype=float)[rows],
                        "power_kw": req[rows] / 1e3, "lift_coast": lift[rows]})
+    if budgets:
+        df["budget"] = zone[rows]
+        df["budget_kj"] = np.where(zone[rows] >= 0,
+                                   np.asarray(plan.budget)[np.clip(zone[rows], 0, None)] / 1e3,
+                                   0.0)
+        df["skip_saturated"] = int(plan.skip_saturated)
     path = Path(path)
     tmp = path.with_name(path.name + ".tmp")
     df.to_csv(tmp, index=False, float_format="%.17g")
