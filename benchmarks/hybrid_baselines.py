@@ -1,7 +1,7 @@
-"""The hybrid-era baseline strategies (FCFB, LS, LBP, corner-exit, lift-and-coast) on three
-circuits: lap time, energy by mode, distances.
+"""The hybrid-era baseline strategies (FCFB, LS, LBP, corner-exit, lift-and-coast,
+super-clipping) on three circuits: lap time, energy by mode, distances.
 
-Usage: python benchmarks/hybrid_baselines.py [--step 1.0] [--lift 100]
+Usage: python benchmarks/hybrid_baselines.py [--step 1.0] [--lift 100] [--clip 100]
 
 f1-2026 (mguk-2026, fia-2026) on Catalunya, Monza and Spa in qualifying (the store full
 at the start, :func:`hybridlap.optimisers.hybrid_baselines.hybrid_baselines`) and
@@ -36,13 +36,16 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--step", type=float, default=1.0)
     ap.add_argument("--lift", type=float, default=100.0, help="the lift rule's lift [m]")
+    ap.add_argument("--clip", type=float, default=100.0,
+                    help="the super-clipping rule's distance [m]")
     args = ap.parse_args()
     head = " ".join(f"{label:>{w}}" for _, label, w, _ in COLUMNS)
     for circuit in CIRCUITS:
         track = hl.load_track(DATABASE / "racelines" / f"{circuit}.csv", step=args.step)
         for car, kers, rules, mode in RUNS:
             t0 = time.perf_counter()
-            df = hybrid_baselines(car, track, kers, rules, mode, lift_m=args.lift)
+            df = hybrid_baselines(car, track, kers, rules, mode, lift_m=args.lift,
+                                  superclip_m=args.clip)
             took = time.perf_counter() - t0
             print(f"\n{circuit}, {car} ({kers}, {rules}), {mode}: no deployment "
                   f"{df.attrs['no_deployment_lap_s']:.3f} s; {took:.1f} s for the table")

@@ -1,5 +1,6 @@
 """The hybrid-era baseline strategies (issue 13, item 4): FCFB, LS, LBP, corner-exit
-deployment and a fixed lift-and-coast rule, in qualifying and sustaining mode.
+deployment, a fixed lift-and-coast rule and a fixed super-clipping rule, in qualifying
+and sustaining mode.
 
 Each check is made on the lap that the reported plan gives when ``simulate_lap``
 replays it (and when its plan CSV is read back), not on the table's own figures: the
@@ -87,7 +88,7 @@ def test_the_end_meets_the_modes_target(car_name, circuit, mode):
         assert usable[0] == pytest.approx(df.attrs["soc_start"] * 4e6, abs=1e-6)
         if not row.on_target:
             assert row.scalar == row.scalar_max and usable[-1] > hb.TOLERANCE
-            assert mode == "qualifying" and row.name == "lift-coast"
+            assert mode == "qualifying" and row.name in ("lift-coast", "superclip")
         elif mode == "sustaining":
             assert abs(usable[-1] - usable[0]) <= hb.TOLERANCE, row.name
         else:
@@ -161,6 +162,32 @@ def test_lift_rule_coasts_the_distance_it_asks_for(lift_m, mode):
     assert np.all(np.abs(coasted - target) <= 1), (coasted, target)
     assert row["lift_coast_m"] == pytest.approx(coasted.sum() * track.step)
     assert row["harvested_lift_coast_mj"] > 0.0 and row["superclip_m"] == 0.0
+
+
+@pytest.mark.parametrize("mode", ["qualifying", "sustaining"])
+def test_superclip_rule_clips_from_where_it_asks_until_braking(mode):
+    """Super-clipping only in the runs the plan asks it (-inf) and never lifting; in
+    sustaining mode (the store never full) each run clips from its start at least the
+    100 m asked, and at most what the slower car drives past the merged lap's braking
+    point before it brakes."""
+    car, track, df, laps = table("f1-2026", "kers-oval", mode)
+    row = df.set_index("name").loc["superclip"]
+    lap = laps[list(df["name"]).index("superclip")]
+    asked = np.isneginf(row["plan"].request)
+    km = lap.kers.kers_mode
+    assert not np.any((km == KMODE_DRIVE_HARVEST) & ~asked)
+    assert not np.any(km == KMODE_LIFT_COAST) and row["harvested_lift_coast_mj"] == 0.0
+    assert row["harvested_superclip_mj"] > 0.0 and row["superclip_m"] > 0.0
+    if mode == "sustaining":
+        n = asked.size
+        starts = [i for i in range(n) if asked[i] and not asked[i - 1]]
+        assert len(starts) >= 1
+        target = round(hb.SUPERCLIP_M / track.step)
+        for s in starts:
+            j = s
+            while km[j % n] == KMODE_DRIVE_HARVEST:
+                j += 1
+            assert target <= j - s <= 1.25 * target, (s, j - s, target)
 
 
 @pytest.mark.parametrize("options, field", [({"mode": "race"}, "mode"),

@@ -23,15 +23,19 @@ The strategies (:data:`STRATEGIES`), on the merged lap without deployment:
     each; harvest only under braking.
 ``lift-coast``
     A fixed lift-and-coast rule: before every braking point from above
-    ``lift_from_kmh`` (the long straights), lift ``lift_m`` metres before the point
+    ``from_kmh`` (the long straights), lift ``lift_m`` metres before the point
     where the car, coasting and harvesting, meets its braking envelope (the lift's
     start is moved until the coasting distance the kernel drives is the one asked for,
     to a segment); deployment at corner exits as ``corner-exit``.
+``superclip``
+    A fixed super-clipping rule: from ``superclip_m`` metres before the same braking
+    points (those of the merged lap) until the car brakes, harvest as much as allowed
+    at full throttle (a cut of the drive); deployment at corner exits as ``corner-exit``.
 
 Each strategy has one scalar, what its deployment covers: the length of the ordered
 list of segments it deploys on (FCFB, LS, LBP; the last one at a fraction of the power
 so that the scalar is continuous) or the distance from each zone's start (corner-exit,
-lift-coast), in metres. The **mode** fixes it:
+lift-coast, superclip), in metres. The **mode** fixes it:
 
 ``qualifying``
     The lap starts at ``soc_start`` and may end anywhere in the window: the scalar is
@@ -65,7 +69,7 @@ from .heuristics import time_to_braking
 
 MODES = ("qualifying", "sustaining")
 """The lap's energy condition (see the module)."""
-STRATEGIES = ("FCFB", "LS", "LBP", "corner-exit", "lift-coast")
+STRATEGIES = ("FCFB", "LS", "LBP", "corner-exit", "lift-coast", "superclip")
 """The baselines, in the table's order."""
 SOC_START = {"qualifying": 1.0, "sustaining": 0.5}
 """The state of charge [0-1] a lap starts at unless told: a qualifying lap with the store
@@ -75,9 +79,11 @@ TOLERANCE = 1e3
 the window's bottom or the release limit (qualifying)."""
 LIFT_M = 100.0
 """The lift-and-coast rule's lift before each braking point [m]."""
-LIFT_FROM_KMH = 250.0
-"""The lift-and-coast rule lifts before the braking points from above this speed [km/h]
-(those at the end of the long straights)."""
+SUPERCLIP_M = 100.0
+"""The super-clipping rule's distance before each braking point [m]."""
+FROM_KMH = 250.0
+"""The lift-and-coast and super-clipping rules harvest before the braking points from
+above this speed [km/h] (those at the end of the long straights)."""
 MAX_EVALUATIONS = 60
 """Most steps of the search for one strategy's scalar (each a full lap, or a few for
 the lift-and-coast rule)."""
@@ -313,7 +319,7 @@ def corner_exit(setting: Setting) -> Strategy:
 
 
 def lift_coast(setting: Setting, lift_m: float = LIFT_M,
-               from_kmh: float = LIFT_FROM_KMH) -> Strategy:
+               from_kmh: float = FROM_KMH) -> Strategy:
     """Lift ``lift_m`` [m] before each braking point from above ``from_kmh`` [km/h], as the
     kernel drives it, and deploy from every corner exit."""
     n = setting.track.n_segments
@@ -337,8 +343,28 @@ def lift_coast(setting: Setting, lift_m: float = LIFT_M,
                     drive, braking_only=False, step=setting.track.step)
 
 
+def superclip(setting: Setting, clip_m: float = SUPERCLIP_M,
+              from_kmh: float = FROM_KMH) -> Strategy:
+    """Super-clip (harvest as much as allowed at full throttle, a cut of the drive) from
+    ``clip_m`` [m] before each braking point from above ``from_kmh`` [km/h] of the merged
+    lap until the car brakes, and deploy from every corner exit."""
+    n = setting.track.n_segments
+    clip = lift_zones(setting.base, setting.track, clip_m, from_kmh).flags(n) == 1
+    text = (f"super-clip from {clip_m:g} m before each braking point from above "
+            f"{from_kmh:g} km/h, deploy from every corner exit")
+
+    def drive(x: float):
+        request = zone_request(setting.zones, x, n, setting.power_hi, skip=clip)
+        request[clip] = -np.inf
+        plan = power_plan(request, f"superclip: {text} ({x * setting.track.step:.1f} m)")
+        return plan, setting.lap(plan)
+
+    return Strategy("superclip", text, "deploy_m (from each zone start)", _zone_span(setting),
+                    drive, braking_only=False, step=setting.track.step)
+
+
 BUILDERS = {"FCFB": fcfb, "LS": lowest_speed, "LBP": longest_to_braking,
-            "corner-exit": corner_exit, "lift-coast": lift_coast}
+            "corner-exit": corner_exit, "lift-coast": lift_coast, "superclip": superclip}
 
 
 def _lap_energy(lap: LapResult) -> tuple[float, float, float]:
@@ -384,7 +410,8 @@ def solve(strategy: Strategy, mode: str, tolerance: float):
 
     Sustaining: false position with the Illinois step on :func:`miss` until the end is
     within ``tolerance`` of the start. Qualifying: bisection until what is left to
-    spend is above 0 and at most ``tolerance``: just before the point from which asking
+    spend is at most ``tolerance`` and above a thousandth of it (an empty store's is 0
+    to rounding, 1e-11 J): just before the point from which asking
     for more changes the plan (more segments asked for, in lap order) but no longer the
     energy spent. Returns ``(x, plan, lap)`` of the lap that met the target or, where
     the target lies outside the bracket, of the end that comes nearest; ``x`` is the
@@ -408,7 +435,7 @@ def solve(strategy: Strategy, mode: str, tolerance: float):
             break
         x = 0.5 * (lo + hi)
         gx, at_x = g(x)
-        if 0.0 < gx <= tolerance:
+        if 1e-3 * tolerance < gx <= tolerance:
             return at_x
         if gx > tolerance:
             lo = x
@@ -506,7 +533,8 @@ def check_arguments(mode: str, soc_start, tolerance: float, strategies) -> float
 
 def hybrid_baselines(car, track: Track, kers=None, rules=None, mode: str = "qualifying",
                      soc_start: float | None = None, *, tolerance: float = TOLERANCE,
-                     lift_m: float = LIFT_M, lift_from_kmh: float = LIFT_FROM_KMH,
+                     lift_m: float = LIFT_M, superclip_m: float = SUPERCLIP_M,
+                     from_kmh: float = FROM_KMH,
                      strategies=STRATEGIES) -> pd.DataFrame:
     """The baselines (:data:`STRATEGIES`) of ``car`` on ``track`` in ``mode``.
 
@@ -524,9 +552,9 @@ def hybrid_baselines(car, track: Track, kers=None, rules=None, mode: str = "qual
         State of charge at the start [0-1 of the window]; default :data:`SOC_START`.
     tolerance : float
         How close the end must come to the mode's target [J].
-    lift_m, lift_from_kmh : float
-        The lift-and-coast rule's lift [m] and the speed [km/h] from which a braking
-        point gets one.
+    lift_m, superclip_m, from_kmh : float
+        The lift-and-coast rule's lift [m], the super-clipping rule's distance [m], and
+        the speed [km/h] from which a braking point gets them.
     strategies : sequence of str
         Which baselines, by name.
 
@@ -554,8 +582,8 @@ def hybrid_baselines(car, track: Track, kers=None, rules=None, mode: str = "qual
     rows = []
     for name in strategies:
         build = BUILDERS[name]
-        strategy = (build(setting, lift_m, lift_from_kmh) if name == "lift-coast"
-                    else build(setting))
+        extra = {"lift-coast": (lift_m, from_kmh), "superclip": (superclip_m, from_kmh)}
+        strategy = build(setting, *extra.get(name, ()))
         before = setting.laps
         x, plan, lap = solve(strategy, mode, tolerance)
         laps = setting.laps - before
