@@ -190,6 +190,27 @@ def test_superclip_rule_clips_from_where_it_asks_until_braking(mode):
             assert target <= j - s <= 1.25 * target, (s, j - s, target)
 
 
+def test_a_lap_the_kernel_cannot_close_is_driven_a_nudge_away():
+    """drive_near: the scalar of the first plan the kernel can drive, in the order of
+    NUDGES and within 0 and x_max; the kernel's error when none can be driven."""
+    from hybridlap.exceptions import InfeasibleError
+    failing = {2.0, 2.001, 9.999}
+
+    def drive(x):
+        if x in failing or x > 100.0:
+            raise InfeasibleError(f"flying lap did not close at {x}")
+        return f"plan {x}", f"lap {x}"
+
+    strategy = hb.Strategy("test", "a test", "x", 10.0, drive)
+    assert hb.drive_near(strategy, 5.0) == (5.0, "plan 5.0", "lap 5.0")
+    assert hb.drive_near(strategy, 2.0)[0] == pytest.approx(1.999)
+    assert hb.drive_near(strategy, 10.0)[0] == 10.0
+    assert hb.drive_near(strategy, 9.999)[0] == 10.0       # + a thousandth, at x_max
+    strategy.x_max = 1000.0
+    with pytest.raises(InfeasibleError, match="did not close"):
+        hb.drive_near(strategy, 500.0)
+
+
 @pytest.mark.parametrize("options, field", [({"mode": "race"}, "mode"),
                                             ({"soc_start": 1.5}, "soc_start"),
                                             ({"strategies": ["FCFB", "magic"]}, "strategies")])
