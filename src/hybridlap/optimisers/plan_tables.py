@@ -1,0 +1,146 @@
+"""Stand-in lap tables for the stint DP from the real lap kernel.
+
+Until the lap energy DP (:class:`hybridlap.optimisers.energy.EnergyProblem`)
+gives the fastest lap between two store levels, :class:`PowerPlanTables` gives
+a table of the same form from a small family of *constant signed power plans*
+(:func:`hybridlap.kers.plan.power_plan`): the same MGU-K request at the wheels on
+every segment, from full harvest while driving (``-inf``) to full deployment
+(``+inf``), braking regeneration on top as the kernel does it. Each plan is
+simulated (:func:`hybridlap.simulate_lap`) from each level of the grid, at the
+lap's fuel mass, and
+
+    times[i, j] = min over the plans p whose lap from levels[i] ends with at
+                  least levels[j] of that lap's time,
+
+so ``times`` is non-decreasing in ``j``: energy left above ``levels[j]`` is
+written off (not carried into the next lap). It is a feasible, not an optimal,
+lap between two levels; it is a stand-in for tests, benchmarks and the race.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..exceptions import ConfigError, input_error
+from ..kers import DEFAULT_RULES, load_kers, load_rules, pack_kers
+from ..kers.plan import power_plan
+from ..solver.lap import default_kers_and_rules, kers_car, simulate_lap
+from ..track import Track
+from ..vehicle import Car
+from .stint import LapTable
+
+DEFAULT_REQUESTS = (-math.inf, -200e3, -100e3, 0.0, 100e3, 200e3, math.inf)
+"""The constant MGU-K requests at the wheels of the plan family [W]."""
+
+
+@dataclass
+class PowerPlanTables:
+    """A lap-table provider ``(lap_index, fuel_mass_kg, overtake) -> LapTable`` from the
+    real lap kernel (see the module).
+
+    Parameters
+    ----------
+    car, track : Car, Track
+    kers, rules : str or loaded objects, optional
+        Default the car's own (f1-2026: mguk-2026 and fia-2026).
+    levels : int
+        Levels of the grid over the store window (M ≥ 2), bottom to top [J].
+    requests : tuple of float
+        The constant requests of the plan family [W] (> 0 deploy, < 0 harvest).
+    fuel_step : float
+        Tables are built at the fuel mass rounded to this step [kg] and reused.
+    """
+
+    car: Car
+    track: Track
+    kers: object = None
+    rules: object = None
+    levels: int = 9
+    requests: tuple = DEFAULT_REQUESTS
+    fuel_step: float = 0.5
+    cache: dict = field(default_factory=dict, repr=False)
+
+    def __post_init__(self) -> None:
+        if int(self.levels) != self.levels or self.levels < 2:
+            raise input_error(ConfigError, "plan tables", "levels", self.levels,
+                              "must be an integer >= 2")
+        if not (math.isfinite(self.fuel_step) and self.fuel_step > 0):
+            raise input_error(ConfigError, "plan tables", "fuel_step", self.fuel_step,
+                              "must be > 0 [kg]")
+        kers, rules = default_kers_and_rules(self.car, self.kers, self.rules)
+        if kers is None:
+            raise input_error(ConfigError, "plan tables", "kers", None, "the car needs a KERS")
+        rules = DEFAULT_RULES if rules is None else rules
+        self.layout = load_kers(kers) if isinstance(kers, str) else kers
+        self.rule_set = load_rules(rules) if isinstance(rules, str) else rules
+        packed = pack_kers(self.layout, self.rule_set, kers_car(self.car, self.layout), None)
+        e_lo, e_hi = packed.record.energy_min, packed.record.energy_max
+        self.grid = np.linspace(e_lo, e_hi, int(self.levels))
+        self.socs = (self.grid - e_lo) / (e_hi - e_lo)
+
+    def rules_for(self, overtake: bool):
+        """The rule set, with Overtake selected when ``overtake``."""
+        if not overtake:
+            return self.rule_set
+        if self.rule_set.overtake_taper is None:
+            raise input_error(ConfigError, "plan tables", "rules", self.rule_set.name,
+                              "has no Overtake (overtake_taper)")
+        return self.rule_set.model_copy(update={"overtake": True})
+
+    def lap(self, level: int, request: int, fuel_mass_kg: float, overtake: bool = False):
+        """The lap of plan ``requests[request]`` from ``grid[level]`` (a LapResult)."""
+        n = self.track.n_segments
+        return simulate_lap(self.car, self.track, kers=self.layout,
+                            rules=self.rules_for(overtake),
+                            plan=power_plan(np.full(n, float(self.requests[request]))),
+                            initial_soc=float(self.socs[level]),
+                            mass=self.car.mass.car_with_driver_kg + float(fuel_mass_kg))
+
+    def fuel_grid(self, fuel_mass_kg: float) -> float:
+        """The fuel mass the tables are built at for ``fuel_mass_kg``: rounded to
+        ``fuel_step`` [kg]."""
+        return round(fuel_mass_kg / self.fuel_step) * self.fuel_step
+
+    def runs(self, fuel_mass_kg: float, overtake: bool) -> dict:
+        """Every plan from every level: lap ``time`` [s], ``end`` energy [J] and ``fuel``
+        [kg], (M, P) each, at ``fuel_mass_kg`` rounded to ``fuel_step``."""
+        key = (round(fuel_mass_kg / self.fuel_step), bool(overtake))
+        if key not in self.cache:
+            fuel = self.fuel_grid(fuel_mass_kg)
+            m, p = self.grid.size, len(self.requests)
+            out = {"time": np.empty((m, p)), "end": np.empty((m, p)), "fuel": np.empty((m, p)),
+                   "fuel_mass": fuel}
+            for i in range(m):
+                for r in range(p):
+                    lap = self.lap(i, r, fuel, overtake)
+                    out["time"][i, r] = lap.lap_time
+                    out["end"][i, r] = lap.kers.store_energy[-1]
+                    out["fuel"][i, r] = lap.fuel_used
+            self.cache[key] = out
+        return self.cache[key]
+
+    def table(self, fuel_mass_kg: float, overtake: bool = False
+              ) -> tuple[LapTable, np.ndarray]:
+        """The lap table and, per (i, j), the index of the plan it takes (-1: none)."""
+        runs = self.runs(fuel_mass_kg, overtake)
+        m = self.grid.size
+        tol = 1e-6 * (self.grid[1] - self.grid[0])
+        times = np.full((m, m), math.inf)
+        choice = np.full((m, m), -1, dtype=np.int64)
+        for i in range(m):
+            for j in range(m):
+                ok = np.flatnonzero((runs["end"][i] >= self.grid[j] - tol)
+                                    & np.isfinite(runs["time"][i]))
+                if ok.size:
+                    best = ok[np.argmin(runs["time"][i, ok])]
+                    times[i, j], choice[i, j] = runs["time"][i, best], best
+        used = choice >= 0
+        rows = np.nonzero(used)[0]
+        fuel = float(np.max(runs["fuel"][rows, choice[used]])) if rows.size else 0.0
+        return LapTable(self.grid.copy(), times, fuel), choice
+
+    def __call__(self, lap_index: int, fuel_mass_kg: float, overtake: bool = False) -> LapTable:
+        return self.table(fuel_mass_kg, overtake)[0]
