@@ -212,8 +212,8 @@ def plan_tables():
 def test_real_kernel_stint(plan_tables):
     """A 3-lap stint from 2 MJ back to 2 MJ, Overtake on lap 2, 20 kg of fuel burning what
     the tables say: the DP equals enumeration over the real tables, and each lap it picks,
-    simulated again from its grid level at its fuel mass (on the tables' 1 kg grid), takes the table's time and leaves
-    at least the level the DP carries on."""
+    simulated again from its grid level at its fuel mass (on the tables' 1 kg grid), takes
+    the table's time and leaves at least the level the DP carries on."""
     pt = plan_tables
     result = solve_stint(3, pt, 2e6, end_energy=2e6, overtake_laps=[2], fuel_mass=20.0)
     tables = [pt.table(m, k == 1) for k, m in enumerate(result.fuel_mass)]

@@ -126,21 +126,20 @@ class PowerPlanTables:
               ) -> tuple[LapTable, np.ndarray]:
         """The lap table and, per (i, j), the index of the plan it takes (-1: none)."""
         runs = self.runs(fuel_mass_kg, overtake)
-        m = self.grid.size
-        tol = 1e-6 * (self.grid[1] - self.grid[0])
-        times = np.full((m, m), math.inf)
-        choice = np.full((m, m), -1, dtype=np.int64)
-        for i in range(m):
-            for j in range(m):
-                ok = np.flatnonzero((runs["end"][i] >= self.grid[j] - tol)
-                                    & np.isfinite(runs["time"][i]))
-                if ok.size:
-                    best = ok[np.argmin(runs["time"][i, ok])]
-                    times[i, j], choice[i, j] = runs["time"][i, best], best
-        used = choice >= 0
-        rows = np.nonzero(used)[0]
-        fuel = float(np.max(runs["fuel"][rows, choice[used]])) if rows.size else 0.0
-        return LapTable(self.grid.copy(), times, fuel), choice
+        if "table" not in runs:
+            tol = 1e-6 * (self.grid[1] - self.grid[0])
+            # (M, P, M): plan p from level i ends at or above level j
+            reach = runs["end"][:, :, None] >= self.grid[None, None, :] - tol
+            candidates = np.where(reach & np.isfinite(runs["time"])[:, :, None],
+                                  runs["time"][:, :, None], math.inf)
+            choice = np.argmin(candidates, axis=1)
+            times = np.take_along_axis(candidates, choice[:, None, :], axis=1)[:, 0, :]
+            choice[~np.isfinite(times)] = -1
+            used = choice >= 0
+            rows = np.nonzero(used)[0]
+            fuel = float(np.max(runs["fuel"][rows, choice[used]])) if rows.size else 0.0
+            runs["table"] = (LapTable(self.grid.copy(), times, fuel), choice)
+        return runs["table"]
 
     def __call__(self, lap_index: int, fuel_mass_kg: float, overtake: bool = False) -> LapTable:
         return self.table(fuel_mass_kg, overtake)[0]
