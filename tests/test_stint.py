@@ -243,3 +243,24 @@ def test_real_kernel_tables_follow_the_physics(plan_tables):
     assert np.all(np.diff(light, axis=1)[np.isfinite(light[:, 1:])] >= 0)
     full = light[-1]
     assert np.all(full[np.isfinite(full)] <= light[0][np.isfinite(full)] + 1e-9)
+
+
+def test_a_lap_the_kernel_cannot_close_is_left_out(plan_tables, monkeypatch, caplog):
+    """A lap that raises InfeasibleError is no plan for its level: the table takes the
+    other plans (or inf) and lists the lap in ``failed``."""
+    pt = PowerPlanTables(plan_tables.car, plan_tables.track, "mguk-2026", "fia-2026",
+                         levels=3, requests=(0.0, math.inf), fuel_step=1.0)
+    real = pt.lap
+
+    def flaky(level, request, fuel, overtake=False):
+        if level == 2 and request == 1:
+            raise InfeasibleError("the flying lap did not close")
+        return real(level, request, fuel, overtake)
+
+    monkeypatch.setattr(pt, "lap", flaky)
+    table, choice = pt.table(10.0)
+    assert pt.failed == [(2, 1, 10.0, False)]
+    assert "did not close" in caplog.text
+    assert np.all(choice[2] != 1)               # the full store: only the zero request
+    assert np.all(choice[:2, 0] == 1)           # elsewhere full deployment is the fastest
+    assert table.times[2, 0] == pytest.approx(real(2, 0, 10.0).lap_time, abs=1e-12)

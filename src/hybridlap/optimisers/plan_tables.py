@@ -13,24 +13,29 @@ lap's fuel mass, and
                   least levels[j] of that lap's time,
 
 so ``times`` is non-decreasing in ``j``: energy left above ``levels[j]`` is
-written off (not carried into the next lap). It is a feasible, not an optimal,
+written off (not carried into the next lap). A lap the kernel cannot close
+(:class:`hybridlap.InfeasibleError`) is left out, logged as a warning and listed
+in :attr:`PowerPlanTables.failed`. It is a feasible, not an optimal,
 lap between two levels; it is a stand-in for tests, benchmarks and the race.
 """
 
 from __future__ import annotations
 
+import logging
 import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..exceptions import ConfigError, input_error
+from ..exceptions import ConfigError, InfeasibleError, input_error
 from ..kers import DEFAULT_RULES, load_kers, load_rules, pack_kers
 from ..kers.plan import power_plan
 from ..solver.lap import default_kers_and_rules, kers_car, simulate_lap
 from ..track import Track
 from ..vehicle import Car
 from .stint import LapTable
+
+log = logging.getLogger("hybridlap")
 
 DEFAULT_REQUESTS = (-math.inf, -200e3, -100e3, 0.0, 100e3, 200e3, math.inf)
 """The constant MGU-K requests at the wheels of the plan family [W]."""
@@ -62,6 +67,7 @@ class PowerPlanTables:
     requests: tuple = DEFAULT_REQUESTS
     fuel_step: float = 0.5
     cache: dict = field(default_factory=dict, repr=False)
+    failed: list = field(default_factory=list, repr=False)
 
     def __post_init__(self) -> None:
         if int(self.levels) != self.levels or self.levels < 2:
@@ -115,7 +121,17 @@ class PowerPlanTables:
                    "fuel_mass": fuel}
             for i in range(m):
                 for r in range(p):
-                    lap = self.lap(i, r, fuel, overtake)
+                    try:
+                        lap = self.lap(i, r, fuel, overtake)
+                    except InfeasibleError as exc:
+                        # a lap the kernel cannot close is no lap: the plan is not offered
+                        log.warning("plan tables: level %d, request %g W, fuel %g kg%s: %s",
+                                    i, self.requests[r], fuel,
+                                    ", Overtake" if overtake else "", exc)
+                        self.failed.append((i, r, fuel, bool(overtake)))
+                        out["time"][i, r], out["end"][i, r], out["fuel"][i, r] = (
+                            math.inf, -math.inf, 0.0)
+                        continue
                     out["time"][i, r] = lap.lap_time
                     out["end"][i, r] = lap.kers.store_energy[-1]
                     out["fuel"][i, r] = lap.fuel_used
