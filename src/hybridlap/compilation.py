@@ -133,6 +133,7 @@ def _steps():
     from .optimisers.fco import FCOProblem
     from .optimisers.lto import LTOProblem
     from .optimisers.pso import RaceProblem
+    from .optimisers.stint import LapTable, solve_stint
 
     car = hl.load_car("f1-2009")
     track = hl.load_track("two-straights", step=5.0)
@@ -153,6 +154,9 @@ def _steps():
         problem.solve("exact")
         problem.solve("brute-force")
 
+    def stint():
+        solve_stint(2, LapTable(np.array([0.0, 1.0]), np.ones((2, 2))), 0.0)
+
     def race():
         problem = RaceProblem(car, track, strategy="none", settings={"laps": 8})
         problem.solve("exact")
@@ -164,7 +168,8 @@ def _steps():
         np.zeros(1)
 
     return [("lap", lap), ("KERS lap", kers_lap), ("fuel consumption optimiser", fco),
-            ("lap-time optimiser", lto), ("race and pit stop optimiser", race),
+            ("lap-time optimiser", lto), ("stint DP", stint),
+            ("race and pit stop optimiser", race),
             ("power flows and recoverable energy", analysis)]
 
 
