@@ -134,7 +134,8 @@ def _provider(lap_tables: object) -> LapProvider:
 
 def grid_index(levels: np.ndarray, energy: float, field_name: str) -> int:
     """The index of the level ``energy`` [J] is on (to :data:`GRID_TOLERANCE` of a step)."""
-    if not (isinstance(energy, (int, float, np.floating)) and math.isfinite(energy)):
+    if isinstance(energy, bool) or not (isinstance(energy, (int, float, np.integer, np.floating))
+                                        and math.isfinite(energy)):
         raise input_error(ConfigError, SOURCE, field_name, energy, "must be a finite energy [J]")
     i = int(np.argmin(np.abs(levels - energy)))
     step = float(np.min(np.diff(levels))) if levels.size > 1 else 1.0
@@ -182,8 +183,10 @@ class StintProblem:
         if isinstance(self.laps, bool) or int(self.laps) != self.laps or self.laps < 1:
             raise input_error(ConfigError, SOURCE, "laps", self.laps, "must be an integer >= 1")
         self.laps = int(self.laps)
-        laps = sorted(set(int(x) for x in self.overtake_laps))
-        if len(laps) != len(self.overtake_laps) or any(x < 1 or x > self.laps for x in laps):
+        given = list(self.overtake_laps)
+        whole = all(isinstance(x, (int, np.integer)) and not isinstance(x, bool) for x in given)
+        laps = sorted(set(int(x) for x in given)) if whole else []
+        if not whole or len(laps) != len(given) or any(x < 1 or x > self.laps for x in laps):
             raise input_error(ConfigError, SOURCE, "overtake_laps", list(self.overtake_laps),
                               f"must be distinct lap numbers 1-{self.laps}")
         self.overtake = np.zeros(self.laps, dtype=bool)
