@@ -580,7 +580,7 @@ def test_compile_command_reports_every_kernel_group():
     summary = json.loads(out)
     names = [s["name"] for s in summary["steps"]]
     assert names == ["lap", "KERS lap", "fuel consumption optimiser", "lap-time optimiser",
-                     "stint DP", "race and pit stop optimiser",
+                     "energy optimiser", "stint DP", "race and pit stop optimiser",
                      "power flows and recoverable energy"]
     # the session compiled them all before the first test: now they are all loaded
     assert summary["kernels_compiled"] == 0

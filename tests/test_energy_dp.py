@@ -268,3 +268,26 @@ def test_bad_mode_is_one_line_exit_2(tmp_path):
     assert proc.returncode == 2
     assert proc.stderr.strip().count("\n") == 0 and "mode" in proc.stderr
     assert not (tmp_path / "x").exists()
+
+
+def test_lap_table_rows_are_the_programme_and_the_stint_carries_the_store(car26):
+    from hybridlap.optimisers.energy import energy_stint
+
+    tr = hl.load_track("kers-oval")
+    p = EnergyProblem(car26, tr, mode="qualifying", **SMALL)
+    c, _ = p.candidates()
+    table = p.lap_table(6, c)
+    times, moves = p.moves(c)
+    for i, energy in enumerate(table.levels):
+        s0 = int(round(energy / p.state_unit))
+        best = math.inf
+        for layout in p.layouts:
+            choice = np.zeros((layout.size, 2), dtype=np.int64)
+            t, _ = allocate_energy(times[layout], moves[layout], p.limits, s0, -1, choice, False)
+            best = min(best, t)
+        # the programme ends on its own grid; the table only on its levels
+        assert np.min(table.times[i]) >= best - 1e-12
+    result, _ = energy_stint(car26, tr, 3, soc_start=0.5, sustain=True, levels=6, **SMALL)
+    assert result.end_energy[-1] == result.start_energy[0]
+    assert np.all(result.start_energy[1:] == result.end_energy[:-1])
+    assert result.total_time == pytest.approx(float(np.sum(result.lap_times)), abs=1e-9)

@@ -130,6 +130,7 @@ def _steps():
 
     import hybridlap as hl
     from .analysis import braking_manoeuvre, recoverable_energy
+    from .optimisers.energy import EnergyProblem
     from .optimisers.fco import FCOProblem
     from .optimisers.lto import LTOProblem
     from .optimisers.pso import RaceProblem
@@ -154,6 +155,12 @@ def _steps():
         problem.solve("exact")
         problem.solve("brute-force")
 
+    def energy():
+        car26 = hl.load_car("f1-2026")
+        track26 = hl.load_track("two-straights", step=5.0)
+        EnergyProblem(car26, track26, mode="sustaining", unit=400e3, state_unit=400e3,
+                      clip_points=1, lift_points=1).solve()
+
     def stint():
         solve_stint(2, LapTable(np.array([0.0, 1.0]), np.ones((2, 2))), 0.0)
 
@@ -168,7 +175,7 @@ def _steps():
         np.zeros(1)
 
     return [("lap", lap), ("KERS lap", kers_lap), ("fuel consumption optimiser", fco),
-            ("lap-time optimiser", lto), ("stint DP", stint),
+            ("lap-time optimiser", lto), ("energy optimiser", energy), ("stint DP", stint),
             ("race and pit stop optimiser", race),
             ("power flows and recoverable energy", analysis)]
 

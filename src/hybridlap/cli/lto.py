@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import argparse
-import math
+import time
 from pathlib import Path
+
+import numpy as np
 
 from ..exceptions import ConfigError, input_error
 from ..optimisers import energy as energy_opt
@@ -66,6 +68,10 @@ def _lto_arguments(parser: argparse.ArgumentParser) -> None:
                             f"(default {e.unit / 1e3:g} kJ with --mode)")
     group.add_argument("--initial-soc", type=number, default=None, metavar="X",
                        help="with --mode: state of charge at the start, 0..1")
+    group.add_argument("--laps", type=integer, default=None, metavar="N",
+                       help="with --mode: a stint of N laps with the store carried from lap "
+                            "to lap (the stint DP over the energy optimiser's lap tables); "
+                            "sustaining ends the stint where it started")
     group.add_argument("--state-resolution", type=number, default=None, metavar="KJ",
                        help="with --mode: the stored-energy grid of the programme [kJ] "
                             f"(default {e.state_unit / 1e3:g})")
@@ -157,7 +163,7 @@ def cmd_lto(args: argparse.Namespace) -> int:
 
     if args.mode is not None:
         return _energy_lto(args)
-    for option in ("initial_soc", "state_resolution"):
+    for option in ("initial_soc", "state_resolution", "laps"):
         if getattr(args, option) is not None:
             raise input_error(ConfigError, f"option --{option.replace('_', '-')}", option,
                               getattr(args, option), "is only for --mode")
@@ -267,6 +273,8 @@ def _energy_lto(args: argparse.Namespace) -> int:
     opts = _energy_options(args)
     layout, rules = load_kers_options(args)
     car, track = load_car_and_track(args)
+    if args.laps is not None:
+        return _energy_stint(args, car, track, layout, rules, opts, target)
     problem = EnergyProblem(car, track, kers=layout, rules=rules, **opts)
     result = problem.solve()
     summary = dict(result.summary())
@@ -328,3 +336,46 @@ def _print_energy(result, sm: dict, zones, plots: bool) -> None:
         ("marginal_s_per_mj", "marginal\n[s/MJ]", "{:.3f}")])
     console.print(f"wrote energy_channels.csv, zones.csv, summary.json, plan.csv"
                   f"{', energy.png' if plots else ''} to {sm['output_dir']}")
+
+
+STINT_FILES = ("stint_laps.csv", "summary.json")
+"""What ``hybridlap lto --mode M --laps N`` writes."""
+
+
+def _energy_stint(args, car, track, layout, rules, opts, target: Path) -> int:
+    """``hybridlap lto --mode M --laps N``: the stint (:func:`hybridlap.optimisers.energy.
+    energy_stint`)."""
+    from ..optimisers.energy import energy_stint
+
+    laps = ranged_option(args.laps, "laps")
+    check_output_target(target, STINT_FILES)
+    soc = opts.pop("soc_start")
+    mode = opts.pop("mode")
+    if args.state_resolution is None:
+        opts.pop("state_unit")          # the stint's own, coarser default
+    t0 = time.perf_counter()
+    result, table_time = energy_stint(car, track, laps, kers=layout, rules=rules,
+                                      soc_start=1.0 if soc is None else soc,
+                                      sustain=mode == "sustaining", **opts)
+    frame = result.to_frame()
+    summary = dict(result.summary())
+    summary.update({"car": car.name, "track": track.name, "mode": mode, "laps": laps,
+                    "lap_time_s": round(float(np.mean(result.lap_times)), 6),
+                    "total_time_s": round(float(result.total_time), 6),
+                    "soc_start_mj": round(float(result.start_energy[0]) / 1e6, 4),
+                    "soc_end_mj": round(float(result.end_energy[-1]) / 1e6, 4),
+                    "table_time_s": round(table_time, 4),
+                    "runtime_s": round(time.perf_counter() - t0, 4),
+                    "output_dir": str(target.absolute()),
+                    "settings_changed": settings_record(args)})
+    with staged_output(target, owned=STINT_FILES) as folder:
+        write_csv(frame, folder / "stint_laps.csv")
+        write_json(folder / "summary.json", summary)
+    if args.json:
+        emit_json(summary)
+    else:
+        print_frame(frame, f"stint of {laps} laps \u2014 {car.name} on {track.name}, {mode}",
+                    [(c, c, "{:.4g}") for c in frame.columns])
+        rich_console().print(f"total {summary['total_time_s']:.3f} s; wrote stint_laps.csv, "
+                             f"summary.json to {summary['output_dir']}")
+    return EXIT_OK

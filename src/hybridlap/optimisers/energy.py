@@ -41,6 +41,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import time
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -59,7 +60,7 @@ from ..track import Track
 from ..units import MS_TO_KMH
 from ..vehicle import Car
 from .energy_kernel import (VARIANT_CLIP, VARIANT_LIFT, VARIANT_NONE, Candidates, Parts,
-                            Variants, allocate_energy, part_candidates)
+                            Variants, allocate_energy, end_costs, part_candidates)
 from .lto import LTOProblem, zone_runs
 from .lto_kernel import plan_scratch
 
@@ -71,9 +72,11 @@ SUSTAIN_TOLERANCE = 1.0
 """How far a sustaining lap may end from its start [J]."""
 MARGINAL_UNITS = 5
 """Grid units over which :meth:`EnergyResult.marginal_value` takes its difference."""
-ENERGY_TOLERANCE = 100e3
+ENERGY_TOLERANCE = math.inf
 """A part is run again when the simulated lap reaches it with a stored energy this far
-from the one its candidates were run at [J] (the battery's losses depend on it)."""
+from the one its candidates were run at [J] (a battery's losses depend on it); by default
+never: on Catalunya (f1-2026, qualifying) running them again at 100 kJ gave the same
+lap at twice the runs."""
 CHECK_TOLERANCE = 5e-3
 """How far the full lap may be from the programme's prediction before the result
 says so [s] (the grid's rounding of the store moves the laps by up to a few ms)."""
@@ -145,6 +148,7 @@ class EnergyProblem:
     clip_points: int = DEFAULTS.clip_points
     lift_points: int = DEFAULTS.lift_points
     mass: float | None = None
+    energy_tolerance: float = ENERGY_TOLERANCE
 
     def __post_init__(self) -> None:
         if self.mode not in MODES:
@@ -288,7 +292,7 @@ class EnergyProblem:
             new = _part_speeds(self.parts, lap.speed)
             store = np.asarray(ka.store_energy)[self.parts.starts]
             moved = np.flatnonzero((np.abs(new - speeds) > 1e-6)
-                                   | (np.abs(store - energy) > ENERGY_TOLERANCE))
+                                   | (np.abs(store - energy) > self.energy_tolerance))
             if moved.size == 0 or abs(lap.lap_time - predicted) < 1e-6:
                 break
             speeds[moved] = new[moved]
@@ -305,6 +309,31 @@ class EnergyProblem:
         result.start_level, result.layout = level, layout
         result.runtime = run_time(t0)
         return result
+
+    def lap_table(self, levels: int = 21, c: Candidates | None = None):
+        """The lap's time against the store at its start and its end, for the stint DP
+        (:mod:`hybridlap.optimisers.stint`): a :class:`~hybridlap.optimisers.stint.LapTable`
+        on ``levels`` store levels spread over the window [J above its bottom], each entry
+        the programme's fastest lap (over every layout that runs from line to line) from
+        level i to level j exactly (``inf`` where none), with the merged lap's fuel use.
+        The entries are the programme's times; the lap at each is not simulated."""
+        from .stint import LapTable
+
+        if self.mode != "qualifying":
+            raise input_error(ConfigError, "energy optimiser", "mode", self.mode,
+                              "lap tables run from line to line: build them in qualifying mode")
+        if c is None:
+            c, _ = self.candidates()
+        times, moves = self.moves(c)
+        top = int(self.limits[0]) - 1
+        grid = np.unique(np.rint(np.linspace(0, top, max(2, int(levels)))).astype(np.int64))
+        table = np.full((grid.size, grid.size), np.inf)
+        ends = np.empty(top + 1)
+        for layout in self.layouts:
+            for i, s0 in enumerate(grid):
+                end_costs(times[layout], moves[layout], self.limits, int(s0), ends)
+                table[i] = np.minimum(table[i], ends[grid])
+        return LapTable(grid * self.state_unit, table, float(self.base.fuel_used))
 
     # ------------------------------------------------------------------ steps
     def _programme(self, times, moves, c, layout):
@@ -717,3 +746,47 @@ def _part_zone_numbers(p: EnergyProblem) -> list[int]:
         if e <= s:
             number[0] = int(z)
     return [number.get(int(s), -1) for s in p.parts.starts]
+
+
+FUEL_CLASSES = 3
+"""Fuel masses a stint's lap tables are built at (each lap takes the nearest)."""
+
+
+def energy_stint(car: Car, track: Track, laps: int, kers=None, rules=None,
+                 soc_start: float = 1.0, sustain: bool = False, fuel_classes: int = FUEL_CLASSES,
+                 levels: int = 21, state_unit: float = 100e3, **options):
+    """The fastest stint of ``laps`` flying laps with the store carried from lap to lap:
+    the stint DP (:mod:`hybridlap.optimisers.stint`) over the energy optimiser's lap
+    tables (:meth:`EnergyProblem.lap_table`), built at ``fuel_classes`` fuel masses from
+    the car's fuel load down to what is left after the stint (the merged lap's fuel use
+    per lap). ``soc_start`` [0-1] is the store at the start (rounded to the tables'
+    levels); ``sustain`` ends the stint there, else it ends anywhere. ``options`` go to
+    :class:`EnergyProblem` (the tables' store grid ``state_unit`` [J] is coarser than a
+    lap's by default, for speed). Returns ``(StintResult, table time [s])``."""
+    from .stint import StintProblem
+
+    fuel0 = float(car.mass.fuel_kg)
+    dry = float(car.mass.car_with_driver_kg)
+    options["state_unit"] = state_unit
+    probe = EnergyProblem(car, track, kers=kers, rules=rules, mode="qualifying",
+                          mass=dry + fuel0, **options)
+    burn = float(probe.base.fuel_used)
+    fuels = np.linspace(fuel0, max(0.0, fuel0 - burn * (laps - 1)), max(1, int(fuel_classes)))
+    t0 = time.perf_counter()
+    tables = {}
+    for fuel in fuels:
+        problem = probe if fuel == fuel0 else EnergyProblem(
+            car, track, kers=kers, rules=rules, mode="qualifying", mass=dry + float(fuel),
+            **options)
+        tables[float(fuel)] = problem.lap_table(levels)
+    table_time = time.perf_counter() - t0
+    grid = tables[float(fuels[0])].levels
+    start = float(grid[int(np.argmin(np.abs(grid - soc_start * probe.window)))])
+
+    def provider(lap: int, fuel_mass: float, overtake: bool):
+        nearest = min(tables, key=lambda f: abs(f - fuel_mass))
+        return tables[nearest]
+
+    result = StintProblem(laps, provider, start, end_energy=start if sustain else None,
+                          fuel_mass=fuel0, fuel_per_lap=burn).solve()
+    return result, table_time

@@ -250,36 +250,10 @@ def part_candidates(track, car, kers, plan, energy0, scratch, parts, variants, u
 
 
 @njit(**ALLOCATING)
-def allocate_energy(times, moves, limits, start, final, out_choice, at_least):
-    """The fastest sequence of candidates over the parts, by dynamic programming.
-
-    Parameters
-    ----------
-    times : ndarray, shape (P, C)
-        Candidate run times [s] (``inf``: no candidate).
-    moves : ndarray of int64, shape (P, C, 6)
-        Per candidate, in grid units: store change, lowest and highest store on the
-        way (relative), released, recovered, and 1 where it harvests while driving
-        (0 where its only harvest is braking, which may be cut short by a full store
-        or the recovery limit).
-    limits : ndarray of int64, shape (3,)
-        Grid sizes: store levels S, released levels Q, recovered levels R (1 where
-        the rule has no such limit).
-    start : int
-        The store level at the start (released and recovered start at 0).
-    final : int
-        The store level required at the end, or -1 for any.
-    at_least : bool
-        ``final`` is the lowest level allowed at the end (else the only one).
-    out_choice : ndarray of int64, shape (P, 2)
-        Filled per part with the candidate chosen and the state index before it.
-
-    Returns
-    -------
-    tuple
-        (lap time [s] of the parts, the final state's flat index; ``inf`` and -1 where
-        no sequence is feasible).
-    """
+def programme_forward(times, moves, limits, start):
+    """The programme's forward sweep (see :func:`allocate_energy` for the arguments):
+    the cost of every state after every part, (P + 1, S Q R), and, per part and state,
+    the state before it and the candidate taken, (P, S Q R) each (-1: unreached)."""
     np_, nc = times.shape
     S, Q, R = limits[0], limits[1], limits[2]
     ns = S * Q * R
@@ -287,7 +261,7 @@ def allocate_energy(times, moves, limits, start, final, out_choice, at_least):
     came = np.full((np_, ns), -1, dtype=np.int64)
     pick = np.full((np_, ns), -1, dtype=np.int64)
     if not 0 <= start < S:
-        return math.inf, -1
+        return cost, came, pick
     cost[0, start * Q * R] = 0.0
     for p in range(np_):
         for x in range(ns):
@@ -331,10 +305,62 @@ def allocate_energy(times, moves, limits, start, final, out_choice, at_least):
                     cost[p + 1, y] = val
                     came[p, y] = x
                     pick[p, y] = ci
+    return cost, came, pick
+
+
+@njit(**ALLOCATING)
+def end_costs(times, moves, limits, start, out):
+    """The fastest time from store level ``start`` to each end level, into ``out`` (S,)
+    (``inf`` where unreachable)."""
+    cost, came, pick = programme_forward(times, moves, limits, start)
+    QR = limits[1] * limits[2]
+    out[:] = math.inf
+    last = cost.shape[0] - 1
+    for y in range(cost.shape[1]):
+        level = y // QR
+        if cost[last, y] < out[level]:
+            out[level] = cost[last, y]
+
+
+@njit(**ALLOCATING)
+def allocate_energy(times, moves, limits, start, final, out_choice, at_least):
+    """The fastest sequence of candidates over the parts, by dynamic programming.
+
+    Parameters
+    ----------
+    times : ndarray, shape (P, C)
+        Candidate run times [s] (``inf``: no candidate).
+    moves : ndarray of int64, shape (P, C, 6)
+        Per candidate, in grid units: store change, lowest and highest store on the
+        way (relative), released, recovered, and 1 where it harvests while driving
+        (0 where its only harvest is braking, which may be cut short by a full store
+        or the recovery limit).
+    limits : ndarray of int64, shape (3,)
+        Grid sizes: store levels S, released levels Q, recovered levels R (1 where
+        the rule has no such limit).
+    start : int
+        The store level at the start (released and recovered start at 0).
+    final : int
+        The store level required at the end, or -1 for any.
+    at_least : bool
+        ``final`` is the lowest level allowed at the end (else the only one).
+    out_choice : ndarray of int64, shape (P, 2)
+        Filled per part with the candidate chosen and the state index before it.
+
+    Returns
+    -------
+    tuple
+        (lap time [s] of the parts, the final state's flat index; ``inf`` and -1 where
+        no sequence is feasible).
+    """
+    np_ = times.shape[0]
+    QR = limits[1] * limits[2]
+    cost, came, pick = programme_forward(times, moves, limits, start)
+    ns = cost.shape[1]
     best = math.inf
     end = -1
     for y in range(ns):
-        level = y // (Q * R)
+        level = y // QR
         if final >= 0 and (level < final if at_least else level != final):
             continue
         if cost[np_, y] < best:
