@@ -188,7 +188,7 @@ def test_fia_2009_gives_the_exact_lto_lap():
     tr = hl.load_track(RACELINES / "Catalunya.csv")
     lto = LTOProblem(car, tr, kers="E2", rules="fia-2009", resolution=5e3).solve("exact")
     energy = EnergyProblem(car, tr, kers="E2", rules="fia-2009", unit=5e3, state_unit=5e3,
-                           clip_points=0, lift_points=0).solve()
+                           clip_points=0, lift_points=0, harvest_spare=False).solve()
     assert abs(energy.lap_time - lto.lap_time) <= 1e-3
     # with harvesting offered too it is no slower
     offered = EnergyProblem(car, tr, kers="E2", rules="fia-2009", unit=5e3, state_unit=5e3,
@@ -291,3 +291,25 @@ def test_lap_table_rows_are_the_programme_and_the_stint_carries_the_store(car26)
     assert result.end_energy[-1] == result.start_energy[0]
     assert np.all(result.start_energy[1:] == result.end_energy[:-1])
     assert result.total_time == pytest.approx(float(np.sum(result.lap_times)), abs=1e-9)
+
+
+def test_harvesting_the_engines_spare_force_costs_no_time(car26):
+    """A deployment plan with ``harvest_spare``: where the engine alone saturates the rear
+    tyres, the MGU-K takes the force they do not take; the lap is the same to the bit
+    while the store stays inside its window, and the store gains that energy."""
+    import dataclasses
+
+    tr = hl.load_track("kers-hill")
+    result = EnergyProblem(car26, tr, mode="qualifying", soc_start=0.2, **SMALL).solve()
+    # a third of each budget, so that neither lap runs the store dry
+    small = dataclasses.replace(result.plan, budget=result.plan.budget / 3)
+    plain = dataclasses.replace(small, harvest_spare=False)
+    spare = dataclasses.replace(small, harvest_spare=True)
+    a = hl.simulate_lap(car26, tr, plan=plain, initial_soc=0.2)
+    b = hl.simulate_lap(car26, tr, plan=spare, initial_soc=0.2)
+    gained = b.energy_by_mode()["part_throttle"] - a.energy_by_mode()["part_throttle"]
+    assert gained > 10e3                                  # it harvests [J at the wheels]
+    assert np.min(a.kers.store_energy) > result.problem.energy_min
+    assert np.all(np.asarray(b.kers.store_energy) >= np.asarray(a.kers.store_energy) - 1e-6)
+    if np.max(b.kers.store_energy) < result.problem.energy_max - 1.0:
+        assert b.lap_time == a.lap_time

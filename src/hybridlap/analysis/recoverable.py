@@ -135,7 +135,7 @@ def ideal_kers(power_limit_w: float, efficiency: float = 1.0) -> KersArrays:
         flywheel_inertia=0.0, spin_loss_torque=0.0, spin_loss_per_speed=0.0, cvt_ratio_min=0.0,
         cvt_ratio_max=0.0, efficiency_origin=0.0, efficiency_inverse_step=1.0,
         efficiency=np.full(2, float(efficiency)),
-        skip_saturated=False, rules=rules)
+        skip_saturated=False, harvest_spare=False, rules=rules)
     return KersArrays(record, 0.0, math.inf)
 
 

@@ -191,7 +191,7 @@ def pack_kers(layout: ElectricLayout | FlywheelLayout, rules: Rules, car: Car,
                                  wheel_per_electrical=eta_t * (rules.electrical_to_mechanical or 1.0))
     else:
         rule_part = rules_record(rules, v_max)
-    common = {"skip_saturated": False, "rules": rule_part}
+    common = {"skip_saturated": False, "harvest_spare": False, "rules": rule_part}
     if isinstance(layout, ElectricLayout):
         m, st = layout.motor, layout.store
         max_speed = m.max_speed_rpm * RPM

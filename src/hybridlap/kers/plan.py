@@ -78,6 +78,7 @@ class DeploymentPlan:
     shares: tuple[float, ...] = field(default=())
     lift_coast: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int8))
     skip_saturated: bool = False
+    harvest_spare: bool = False
     line_split: tuple[int, ...] = field(default=())
 
 
@@ -185,11 +186,12 @@ def everywhere_plan(n: int) -> DeploymentPlan:
 PLAN_COLUMNS = ("distance_m", "power_kw")
 """The plan CSV's required columns; ``lift_coast`` (0 or 1) is optional, and so are the
 budget columns :data:`BUDGET_COLUMNS`."""
-BUDGET_COLUMNS = ("budget", "budget_kj", "skip_saturated")
+BUDGET_COLUMNS = ("budget", "budget_kj", "skip_saturated", "harvest_spare")
 """The plan CSV's optional budget columns, all three or none: the budget a row's
 segments deploy under (an integer from 0, -1 for none), that budget's energy [kJ, at the
-rule's release point; the same on every row of the budget] and 1 where the plan skips the
-segments where the engine alone saturates the rear tyres (the same on every row)."""
+rule's release point; the same on every row of the budget], 1 where the plan skips the
+segments where the engine alone saturates the rear tyres and 1 where it harvests there the
+engine's force the tyres do not take (the last two the same on every row)."""
 
 
 def read_power_csv(path: Path, distance: np.ndarray) -> DeploymentPlan:
@@ -242,7 +244,7 @@ def read_power_csv(path: Path, distance: np.ndarray) -> DeploymentPlan:
             if col == "power_kw" and cell in ("inf", "-inf"):
                 values[col][k] = float(cell)         # as much as allowed
                 continue
-            if col in ("lift_coast", "skip_saturated"):
+            if col in ("lift_coast", "skip_saturated", "harvest_spare"):
                 if cell not in ("0", "1"):
                     raise input_error(ConfigError, path, f"row {k + 2}, {col}",
                                       cell or "(empty)", "must be 0 or 1")
@@ -285,11 +287,13 @@ def _budgets_from_rows(path, plan: DeploymentPlan, values: dict, idx: np.ndarray
     """The plan CSV's budget columns (:data:`BUDGET_COLUMNS`) on ``plan``."""
     ids = values["budget"].astype(np.int64)
     energy = values["budget_kj"] * 1e3
+    for name in ("skip_saturated", "harvest_spare"):
+        flag = values[name]
+        if np.any(flag != flag[0]):
+            k = int(np.argmax(flag != flag[0]))
+            raise input_error(ConfigError, path, f"row {k + 2}, {name}", int(flag[k]),
+                              "must be the same on every row")
     skip = values["skip_saturated"]
-    if np.any(skip != skip[0]):
-        k = int(np.argmax(skip != skip[0]))
-        raise input_error(ConfigError, path, f"row {k + 2}, skip_saturated", int(skip[k]),
-                          "must be the same on every row")
     budget = np.zeros(int(ids.max()) + 1 if ids.max() >= 0 else 0)
     seen = np.zeros(budget.size, dtype=bool)
     for k, (b, e) in enumerate(zip(ids, energy)):
@@ -301,7 +305,8 @@ def _budgets_from_rows(path, plan: DeploymentPlan, values: dict, idx: np.ndarray
         budget[b], seen[b] = e, True
     zone = np.where(inside, ids[np.clip(idx, 0, None)], -1).astype(np.int64)
     return dataclasses.replace(plan, budget_zone=zone, budget=budget,
-                               skip_saturated=bool(skip[0]))
+                               skip_saturated=bool(skip[0]),
+                               harvest_spare=bool(values["harvest_spare"][0]))
 
 
 def write_plan_csv(plan: DeploymentPlan, distance: np.ndarray, path: Path) -> Path:
@@ -328,6 +333,7 @@ def write_plan_csv(plan: DeploymentPlan, distance: np.ndarray, path: Path) -> Pa
                                    np.asarray(plan.budget)[np.clip(zone[rows], 0, None)] / 1e3,
                                    0.0)
         df["skip_saturated"] = int(plan.skip_saturated)
+        df["harvest_spare"] = int(plan.harvest_spare)
     path = Path(path)
     tmp = path.with_name(path.name + ".tmp")
     df.to_csv(tmp, index=False, float_format="%.17g")

@@ -10,7 +10,8 @@ of *parts* (a zone's run from its start to that apex; the zone over the line is 
 parts, after and before the line). Each part's candidates (see
 :mod:`hybridlap.optimisers.energy_kernel`) are a deployment budget on a grid of
 ``unit`` joules, from the zone's start at full power (skipping the segments where the
-engine alone saturates the rear tyres, where energy buys no time), followed by nothing,
+engine alone saturates the rear tyres, where energy buys no time, and harvesting there
+instead the engine's force the tyres do not take), followed by nothing,
 super-clipping or lift-and-coast from one of a few points up to the braking point;
 braking regenerates first and for free. A dynamic programme over the parts, with the
 stored energy and, where the rules limit them per lap, the released and the recovered
@@ -44,6 +45,8 @@ import math
 import time
 from dataclasses import dataclass, field
 
+import logging
+
 import numpy as np
 import pandas as pd
 
@@ -64,12 +67,17 @@ from .energy_kernel import (VARIANT_CLIP, VARIANT_LIFT, VARIANT_NONE, Candidates
 from .lto import LTOProblem, zone_runs
 from .lto_kernel import plan_scratch
 
+log = logging.getLogger("hybridlap")
+
 MODES = ("qualifying", "sustaining")
 """The lap modes (see the module)."""
 ITERATIONS = 5
 """Most rounds of candidates and programme (see the module)."""
 SUSTAIN_TOLERANCE = 1.0
 """How far a sustaining lap may end from its start [J]."""
+LINE_CLASSES = 5
+"""Qualifying: speeds at the line the part after it is run from at first (spread over the
+end speeds of the part before it; see :meth:`EnergyProblem._split_programme`)."""
 MARGINAL_UNITS = 5
 """Grid units over which :meth:`EnergyResult.marginal_value` takes its difference."""
 ENERGY_TOLERANCE = math.inf
@@ -77,9 +85,11 @@ ENERGY_TOLERANCE = math.inf
 from the one its candidates were run at [J] (a battery's losses depend on it); by default
 never: on Catalunya (f1-2026, qualifying) running them again at 100 kJ gave the same
 lap at twice the runs."""
-CHECK_TOLERANCE = 5e-3
-"""How far the full lap may be from the programme's prediction before the result
-says so [s] (the grid's rounding of the store moves the laps by up to a few ms)."""
+CHECK_TOLERANCE = 0.05
+"""How far the full lap may be from the programme's prediction before the result says so
+[s] (``success`` False, with a warning): the store's grid, the battery's losses at the
+store's energy and the speed at the line move the laps by up to about 30 ms on the
+circuits of ``benchmarks/energy_dp.py``."""
 
 
 @dataclass(frozen=True)
@@ -105,8 +115,8 @@ class EnergyDefaults:
     mode: str = "qualifying"
     unit: float = 100e3
     state_unit: float = 20e3
-    clip_points: int = 6
-    lift_points: int = 4
+    clip_points: int = 4
+    lift_points: int = 3
     lift_share: float = 0.5
 
 
@@ -135,6 +145,12 @@ class EnergyProblem:
     mass : float, optional
         Total vehicle mass without KERS [kg] (fuel load), as in
         :func:`hybridlap.simulate_lap`.
+    energy_tolerance : float
+        See :data:`ENERGY_TOLERANCE` [J].
+    harvest_spare : bool
+        Where a deployment region's engine alone saturates the rear tyres, harvest the
+        engine's force they do not take (part-throttle harvesting: no time lost, fuel
+        spent); False deploys nothing there and harvests nothing (the 2009 LTO's choice).
     """
 
     car: Car
@@ -149,6 +165,7 @@ class EnergyProblem:
     lift_points: int = DEFAULTS.lift_points
     mass: float | None = None
     energy_tolerance: float = ENERGY_TOLERANCE
+    harvest_spare: bool = True
 
     def __post_init__(self) -> None:
         if self.mode not in MODES:
@@ -222,7 +239,8 @@ class EnergyProblem:
         # it never binds in a run (the programme applies the window); a battery's voltage
         # is shifted so that the run's losses are those at the part's reference energy
         # ``energy`` [J] (default the window's middle)
-        wide = k.record._replace(energy_max=self.energy_max + self.window)
+        wide = k.record._replace(energy_max=self.energy_max + self.window,
+                                 harvest_spare=bool(self.harvest_spare))
         if energy is None:
             energy = np.full(p.starts.size, 0.5 * (self.energy_min + self.energy_max))
         scratch = (self.base.envelope, lap_buffers(n), kers_buffers(n, 2))
@@ -269,12 +287,23 @@ class EnergyProblem:
         c, runs = self.candidates()
         speeds = self.parts.start_speeds.copy()
         energy = np.full(speeds.size, 0.5 * (self.energy_min + self.energy_max))
+        self._classes = {}
+        split = self.layouts[1] if len(self.layouts) > 1 else None
+        if split is not None:
+            b = split[-1]
+            vb = c.end_speed[b][c.valid[b] == 1]
+            for v in np.linspace(vb.min(), vb.max(), LINE_CLASSES):
+                runs += self._line_class(float(v), split[0])
         best = None
         for iteration in range(ITERATIONS):
             times, moves = self.moves(c)
             round_best = None
             for layout in self.layouts:
-                soc, predicted, choice, level = self._programme(times, moves, c, layout)
+                if layout is split:
+                    soc, predicted, choice, level = self._split_programme(times, moves, c,
+                                                                          layout)
+                else:
+                    soc, predicted, choice, level = self._programme(times, moves, c, layout)
                 if choice is None:
                     continue
                 plan = self.budget_plan(c, choice)
@@ -295,10 +324,16 @@ class EnergyProblem:
                                    | (np.abs(store - energy) > self.energy_tolerance))
             if moved.size == 0 or abs(lap.lap_time - predicted) < 1e-6:
                 break
+            if split is not None and split[0] in moved:
+                # the run after the line: a class at the lap's speed at the line
+                moved = moved[moved != split[0]]
+                if all(abs(v - new[split[0]]) > 1e-6 for v in self._classes):
+                    runs += self._line_class(float(new[split[0]]), split[0])
             speeds[moved] = new[moved]
             energy[moved] = store[moved]
-            c, more = self.candidates(speeds, moved, c, energy)
-            runs += more
+            if moved.size:
+                c, more = self.candidates(speeds, moved, c, energy)
+                runs += more
         if best is None:
             raise input_error(ConfigError, "energy optimiser", "mode", self.mode,
                               "no allocation keeps the store inside its window on this lap")
@@ -376,6 +411,37 @@ class EnergyProblem:
                 best = (min(1.0, max(0.0, line / self.window)), t, choice, s0)
         return best
 
+    def _line_class(self, speed: float, a: int) -> int:
+        """Run the candidates of the part after the line, ``a``, from ``speed`` [m/s] at
+        the line, and keep its rows of the programme's tables as that speed's class;
+        returns the runs."""
+        speeds = self.parts.start_speeds.copy()
+        speeds[a] = speed
+        c, runs = self.candidates(speeds, [a])
+        times, moves = self.moves(c)
+        self._classes[speed] = (times[a].copy(), moves[a].copy())
+        return runs
+
+    def _split_programme(self, times, moves, c, layout):
+        """The programme over the layout with the zone over the line as two parts: the run
+        after the line starts at the speed the run before it (the lap's last part) ends
+        with. For each class of that speed (:data:`LINE_CLASSES`, and each speed a
+        simulated lap reached the line at), the part after the line takes the class's
+        table and the last part only its candidates that end nearest that class."""
+        a, b = layout[0], layout[-1]
+        centres = np.array(sorted(self._classes))
+        nearest = np.argmin(np.abs(c.end_speed[b].reshape(-1)[:, None] - centres[None, :]),
+                            axis=1)
+        best = (None, math.inf, None, -1)
+        for j, v in enumerate(centres):
+            t2, m2 = times.copy(), moves.copy()
+            t2[a], m2[a] = self._classes[float(v)]
+            t2[b] = np.where(nearest == j, times[b], np.inf)
+            found = self._programme(t2, m2, c, layout)
+            if found[2] is not None and found[1] < best[1]:
+                best = found
+        return best
+
     def _line_store(self, c: Candidates, choice: np.ndarray, p: int) -> float:
         """What part ``p``'s chosen run stored up to the line [J] (0 unless it runs over
         the line)."""
@@ -417,7 +483,7 @@ class EnergyProblem:
                 lift[segments[cut:]] = 1
         return DeploymentPlan(request, zone, budget, "energy optimiser (budgets)",
                               lift_coast=lift if lift.any() else np.zeros(0, dtype=np.int8),
-                              skip_saturated=True)
+                              skip_saturated=True, harvest_spare=bool(self.harvest_spare))
 
     def _kers_arrays(self, soc: float):
         from ..kers import pack_kers
@@ -425,7 +491,8 @@ class EnergyProblem:
         return pack_kers(p.layout, p.rule_set, p.car_k, soc)
 
     def _budget_lap(self, plan: DeploymentPlan, soc: float):
-        k = self._kers_arrays(soc).with_options(skip_saturated=True)
+        k = self._kers_arrays(soc).with_options(skip_saturated=True,
+                                                harvest_spare=bool(self.harvest_spare))
         return run_kers_kernel(self.lto.arrays, self.track, self.base, k, plan,
                                k.initial_energy, straight=self.straight)
 
@@ -466,7 +533,16 @@ class EnergyProblem:
         plan = dataclasses.replace(plan, description=f"energy optimiser ({self.mode})")
         lap = simulate_lap(self.car, self.track, kers=p.layout, rules=p.rule_set, plan=plan,
                            initial_soc=soc, mass=self.mass)
-        return EnergyResult(self, plan, lap, soc, float(predicted), choice, c, runs, rounds)
+        result = EnergyResult(self, plan, lap, soc, float(predicted), choice, c, runs, rounds)
+        gap = lap.lap_time - float(predicted)
+        if not abs(gap) <= CHECK_TOLERANCE:
+            result.success = False
+            result.message = (f"the full lap took {lap.lap_time:.6f} s, the programme predicted "
+                              f"{float(predicted):.6f} s ({gap * 1e3:+.1f} ms): the parts did not "
+                              "decouple as assumed; the lap is a feasible plan, maybe not the "
+                              "optimum")
+            log.warning("energy optimiser: %s", result.message)
+        return result
 
 
 def _levels(limit: float, unit: float) -> int:
@@ -589,6 +665,7 @@ class EnergyResult:
     rounds: int
     runtime: float = 0.0
     start_level: int = 0
+    message: str = ""
     layout: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
     success: bool = field(default=True)
 
@@ -732,6 +809,7 @@ class EnergyResult:
             "soc_start_mj": round(self.soc_start_j / 1e6, 4),
             "soc_end_mj": round(self.soc_end_j / 1e6, 4),
             "marginal_s_per_mj": round(self.marginal_value(), 4),
+            "success": bool(self.success), "message": self.message,
             "unit_kj": p.unit / 1e3, "part_runs": int(self.runs), "rounds": int(self.rounds),
             "runtime_s": round(self.runtime, 4),
         }

@@ -861,7 +861,7 @@ def simulate_lap(car: Car, track: Track, standing_start: bool = False, kers=None
     kp = pack_kers(layout, rule_set, car_k, initial_soc)
     deploy_plan = resolve_plan(plan, zones, track, kp.record.rules.release_limit)
     if deploy_plan.skip_saturated:
-        kp = kp.with_options(skip_saturated=True)
+        kp = kp.with_options(skip_saturated=True, harvest_spare=deploy_plan.harvest_spare)
     deploy_plan, lap, ka = split_at_line(arrays_k, track, base, kp, deploy_plan,
                                          kp.initial_energy, extra,
                                          periodic=not standing_start, straight=straight)

@@ -157,6 +157,7 @@ def drive(v, ve, i, g, timer, fresh, driving, hold, forces, track, car, kers, pl
     p_seg = math.inf
     engine_side = variable(False)
     request = 0.0
+    spare = False
     if kers is not None:
         engine_side = kers.position == POSITION_ENGINE
         request = plan.request[i]
@@ -177,6 +178,11 @@ def drive(v, ve, i, g, timer, fresh, driving, hold, forces, track, car, kers, pl
                 kforce, gap_kers, gap_cap, p_seg = deploy_force(
                     v, g, w, ftrac, forces, meq, car, kers, request, zone_left, state[0],
                     state[1], saturated, ds)
+            elif kers.harvest_spare:
+                # the engine's force that the tyres do not take charges the store instead
+                # (part-throttle harvesting), the drive uncut
+                spare = True
+                request = -math.inf
     fx = traction_force(ftrac + kforce, fy, nb, fz, car, g, resist)
     if kforce > fx:
         kforce = fx if fx > 0.0 else 0.0
@@ -208,6 +214,8 @@ def drive(v, ve, i, g, timer, fresh, driving, hold, forces, track, car, kers, pl
             clipped = True
         if h > 0.0:
             unused = ftrac - fx           # the engine's force that the tyres do not take
+            if spare and h > unused:
+                h = unused if unused > 0.0 else 0.0
             part = h if h < unused else (unused if unused > 0.0 else 0.0)
             if h > part:
                 fx = ftrac - h

@@ -212,6 +212,7 @@ class KersRecord(NamedTuple):
     efficiency_inverse_step: float   # [s/rad]
     efficiency: np.ndarray           # motor-generator × controller efficiency [-]
     skip_saturated: bool             # no deployment where the engine alone saturates the tyres
+    harvest_spare: bool              # there, harvest the engine's force the tyres do not take
     rules: RulesRecord
 
 
