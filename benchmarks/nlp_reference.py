@@ -116,6 +116,47 @@ def _table(name, origin, inverse_step, values):
     return ca.interpolant(name, "linear", [grid], values)
 
 
+def _pieces(values, drop=0.25, size=None):
+    """Split a table (uniform grid) at its concave kinks, where the slope falls by more
+    than ``drop`` times the steepest slope of the table: each piece extended linearly over
+    the whole grid. Returns the pieces' tables (rows) whose least value is the table
+    (checked at every grid point, or the first ``size``: the part the lap can reach),
+    or the table alone when that does not hold."""
+    values = np.asarray(values, dtype=float)
+    slope = np.diff(values)
+    fall = drop * np.max(np.abs(slope))
+    kinks = [k for k in range(1, slope.size) if slope[k] < slope[k - 1] - fall]
+    bounds = [0] + kinks + [values.size - 1]
+    idx = np.arange(values.size)
+    rows = []
+    for a, b in zip(bounds[:-1], bounds[1:]):
+        row = values.copy()
+        row[:a] = values[a] + (idx[:a] - a) * slope[a]
+        row[b + 1:] = values[b] + (idx[b + 1:] - b) * slope[b - 1]
+        rows.append(row)
+    rows = np.array(rows)
+    k = values.size if size is None else min(int(size), values.size)
+    if len(rows) > 1 and not np.allclose(rows[:, :k].min(axis=0), values[:k], rtol=0.0,
+                                         atol=1e-9):
+        return values[None, :]
+    return rows
+
+
+def _min_table(name, origin, inverse_step, values, n, x_max=np.inf):
+    """The kernel's table (linear on its uniform grid) as the pieces of :func:`_pieces`,
+    each a CasADi interpolant mapped over ``n`` points: a list of f(x) for a column x
+    of n values, whose least is the table up to ``x_max`` within its grid (beyond it the
+    pieces go on linearly, where the kernel holds the end value: the callers stay
+    inside). A bound
+    y ≤ table(x) becomes one constraint per piece, so that a concave kink is the
+    meeting of two smooth constraints, which IPOPT handles, rather than a jump in one's
+    gradient, on which it cycles."""
+    size = None if not np.isfinite(x_max) else np.floor((x_max - origin) * inverse_step) + 2
+    funcs = [_table(f"{name}{j}", origin, inverse_step, row).map(n)
+             for j, row in enumerate(_pieces(values, size=size))]
+    return [lambda x, fn=fn: fn(x.T).T for fn in funcs]
+
+
 def kernel_records(car: hl.Car, ers: bool, soc_start: float = 1.0):
     """The kernel's car record (with the ERS-K fitted when ``ers``) and its KERS record
     and initial energy [J] (None without ERS)."""
@@ -137,7 +178,7 @@ def kernel_lap(car: hl.Car, track: hl.Track, mode: str = "none", plan="everywher
 
 
 def solve_nlp(car: hl.Car, track: hl.Track, mode: str = "none", soc_start: float = 1.0,
-              guess=None, print_level: int = 0, tol: float = 1e-9) -> NLPResult:
+              guess=None, print_level: int = 0, tol: float = 1e-9, max_iter: int = 3000) -> NLPResult:
     """Solve the fixed-path minimum-time lap (see the module's docstring).
 
     ``mode``: ``none`` (no ERS), ``qualifying`` or ``sustaining``; ``soc_start`` [0-1]
@@ -172,8 +213,10 @@ def solve_nlp(car: hl.Car, track: hl.Track, mode: str = "none", soc_start: float
 
     lift = _table("lift", rec.aero_origin, rec.aero_inverse_step, rec.lift_area).map(n)
     drag = _table("drag", rec.aero_origin, rec.aero_inverse_step, rec.drag_area).map(n)
-    torque = _table("torque", rec.engine_origin, rec.engine_inverse_step, rec.full_load_torque)
-    torque_n = torque.map(n)
+    # the full-load torque in pieces at its concave kinks (4,000 and 10,500 rpm: where
+    # the fuel energy flow limit's slope changes)
+    torque = _min_table("torque", rec.engine_origin, rec.engine_inverse_step,
+                        rec.full_load_torque, n)
 
     # decision variables, scaled: v [m/s], forces [kN], energy [MJ]
     v = ca.MX.sym("v", n)
@@ -185,7 +228,6 @@ def solve_nlp(car: hl.Car, track: hl.Track, mode: str = "none", soc_start: float
     v1 = ca.vertcat(v[1:], v[0])              # periodic: node N is node 0
     vm = 0.5 * (v + v1)
     fy, nb, fz, resist = _segment_forces(rec, tr, vm, lift, drag, 0)
-    f_engine_max = torque_n((vm * ratio * inv_r).T).T * ratio * eta_d * inv_r
     fx = KN * (fe - fb)
     if ers:
         fdep = ca.MX.sym("fdep", n)
@@ -201,13 +243,17 @@ def solve_nlp(car: hl.Car, track: hl.Track, mode: str = "none", soc_start: float
     s_f, s_r = KN * sf, KN * sr
     g, lbg, ubg = [], [], []
 
+    names = []
+
     def add(expr, lo, hi):
+        names.append((expr.shape[0], len(names)))
         g.append(expr)
         lbg.append(np.full(expr.shape[0], lo))
         ubg.append(np.full(expr.shape[0], hi))
 
     add((meq * (v1 * v1 - v * v) / (2.0 * ds) - net) / KN, 0.0, 0.0)
-    add(fe - f_engine_max / KN, -np.inf, 0.0)
+    for piece in torque:
+        add(fe - piece(vm * ratio * inv_r) * ratio * eta_d * inv_r / KN, -np.inf, 0.0)
     add((s_f * s_f + cf * cf - nf * nf) / (KN * KN * 100.0), -np.inf, 0.0)
     add((s_r * s_r + cr * cr - nr * nr) / (KN * KN * 100.0), -np.inf, 0.0)
     add((s_f - nf) / KN, -np.inf, 0.0)
@@ -223,7 +269,7 @@ def solve_nlp(car: hl.Car, track: hl.Track, mode: str = "none", soc_start: float
     x = ca.vertcat(*blocks)
     nlp = {"x": x, "f": time_lap, "g": ca.vertcat(*g)}
     opts = {"ipopt.print_level": print_level, "print_time": False, "ipopt.tol": tol,
-            "ipopt.max_iter": 3000, "ipopt.mu_strategy": "adaptive",
+            "ipopt.max_iter": max_iter, "ipopt.mu_strategy": "adaptive",
             "ipopt.linear_solver": "mumps"}
     solver = ca.nlpsol("lap", "ipopt", nlp, opts)
     lbx, ubx, x0 = _bounds_and_guess(car, track, rec, krec, e0, mode, n, guess)
@@ -236,6 +282,11 @@ def solve_nlp(car: hl.Car, track: hl.Track, mode: str = "none", soc_start: float
     vn = np.append(vs, vs[0])
     lap_time = float(np.sum(2.0 * ds / (vn[:-1] + vn[1:])))
     out = NLPResult(mode, lap_time, t1 - t0, t2 - t1, status, vn)
+    gval = np.asarray(sol["g"]).ravel()
+    lo, hi = np.concatenate(lbg), np.concatenate(ubg)
+    out.extras["violation"] = np.maximum(np.maximum(lo - gval, gval - hi), 0.0)
+    out.extras["blocks"] = np.repeat(np.arange(len(names)), [k for k, _ in names])
+    out.extras["x"] = xs
     if ers:
         k = 5 * n
         out.deploy = xs[k:k + n] * KN
@@ -306,11 +357,14 @@ def _ers_constraints(add, rec, krec, e0, mode, v, v1, vm, fdep, fhar, energy, s_
     torque_cap = min(krec.max_torque, p_machine / (rec.launch_speed * krec.speed_ratio))
     p_rule_d = rules.power_limit * eta_t if rules.power_at_motor else rules.power_limit
     p_rule_h = rules.power_limit / eta_t if rules.power_at_motor else rules.power_limit
-    cap = _table("taper", rules.cap_origin, rules.cap_inverse_step, rules.power_cap).map(n)
+    # the taper (as a power at the wheels) in pieces at its knees (340 and 345 km/h)
+    caps = _min_table("taper", rules.cap_origin, rules.cap_inverse_step, rules.power_cap, n,
+                      rec.rev_limit / (ratio * inv_r))
     add(f_d / KN - torque_cap * per_torque * eta_t / KN, -np.inf, 0.0)
     for speed in (v, v1):
         add(f_d * speed / (p_machine * eta_t) - 1.0, -np.inf, 0.0)
-        add(f_d * vm / p_rule_d - cap(speed.T).T / p_rule_d, -np.inf, 0.0)
+        for cap in caps:
+            add(f_d * vm / p_rule_d - cap(speed) / p_rule_d, -np.inf, 0.0)
     add(f_d * vm / p_rule_d - 1.0, -np.inf, 0.0)
     # harvest: the machine's torque, the rule's and the machine's power at the
     # segment's entry and exit speeds, the rear axle's braking room
@@ -359,3 +413,100 @@ def replay(car: hl.Car, track: hl.Track, result: NLPResult, soc_start: float = 1
     segment, :func:`hybridlap.kers.plan.power_plan`): the NLP's strategy in the kernel."""
     plan = power_plan(result.power, "NLP reference")
     return kernel_lap(car, track, result.mode, plan=plan, soc_start=soc_start)
+
+
+def energy_dp(car: hl.Car, track: hl.Track, mode: str, soc_start: float):
+    """hybridlap's energy DP (``hybridlap.optimisers.energy``) on the same problem, or
+    None where that module is not there yet."""
+    try:
+        from hybridlap.optimisers.energy import EnergyProblem
+    except ImportError:
+        return None
+    return EnergyProblem(car, track, kers=KERS, rules=RULES, mode=mode,
+                         soc_start=soc_start).solve()
+
+
+def physics_check(car: hl.Car, track: hl.Track) -> dict:
+    """The lap without ERS: the NLP's against the kernel's (:func:`kernel_lap`)."""
+    lap = kernel_lap(car, track, "none")
+    nlp = solve_nlp(car, track, "none", guess=lap)
+    return {"track": track.name, "step_m": float(track.kernel_record.segment_length),
+            "segments": track.n_segments, "kernel_s": lap.lap_time, "nlp_s": nlp.lap_time,
+            "difference_pct": 100.0 * (nlp.lap_time / lap.lap_time - 1.0),
+            "kernel_runtime_s": lap.runtime, "nlp_build_s": nlp.build_time,
+            "nlp_solve_s": nlp.solve_time, "nlp_status": nlp.status}
+
+
+def ers_comparison(car: hl.Car, track: hl.Track, mode: str, soc_start: float,
+                   dp: bool = True) -> dict:
+    """One mode with the ERS-K: the NLP, hybridlap's simple plan ``everywhere`` (full
+    deployment from the line until the store is empty, harvesting under braking), the
+    kernel replaying the NLP's MGU-K power (:func:`replay`) and, when there, the DP."""
+    simple = kernel_lap(car, track, mode, plan="everywhere", soc_start=soc_start)
+    nlp = solve_nlp(car, track, mode, soc_start=soc_start)
+    again = replay(car, track, nlp, soc_start)
+    ds = float(track.kernel_record.segment_length)
+    row = {"track": track.name, "step_m": ds, "mode": mode, "soc_start": soc_start,
+           "nlp_s": nlp.lap_time, "nlp_build_s": nlp.build_time, "nlp_solve_s": nlp.solve_time,
+           "nlp_status": nlp.status,
+           "nlp_deployed_mj": float(np.sum(nlp.deploy) * ds / MJ),
+           "nlp_harvested_mj": float(np.sum(nlp.harvest) * ds / MJ),
+           "nlp_soc_end_mj": float(nlp.energy[-1] / MJ),
+           "everywhere_s": simple.lap_time,
+           "everywhere_soc_end_mj": float(simple.kers.store_energy[-1] / MJ),
+           "replay_s": again.lap_time,
+           "replay_soc_end_mj": float(again.kers.store_energy[-1] / MJ)}
+    result = energy_dp(car, track, mode, soc_start) if dp else None
+    if result is not None:
+        row.update({"dp_s": result.lap_time, "dp_runtime_s": result.runtime,
+                    "dp_minus_nlp_pct": 100.0 * (result.lap_time / nlp.lap_time - 1.0)})
+    return row
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--tracks", nargs="+", default=["Catalunya", "Spielberg"])
+    parser.add_argument("--step", type=float, default=5.0,
+                        help="segment length of the ERS comparison [m] (default 5)")
+    parser.add_argument("--check-step", type=float, default=1.0,
+                        help="segment length of the check without ERS [m] (default 1)")
+    parser.add_argument("--soc-qualifying", type=float, default=1.0)
+    parser.add_argument("--soc-sustaining", type=float, default=0.5)
+    parser.add_argument("--no-dp", action="store_true", help="leave the energy DP out")
+    parser.add_argument("--json", type=Path, help="write the rows to this file")
+    args = parser.parse_args(argv)
+    import json
+
+    car = simplified_car()
+    rows = {"physics": [], "ers": []}
+    for name in args.tracks:
+        track = hl.load_track(name, step=args.check_step)
+        row = physics_check(car, track)
+        rows["physics"].append(row)
+        print(f"{name} without ERS at {row['step_m']:g} m: kernel {row['kernel_s']:.4f} s, "
+              f"NLP {row['nlp_s']:.4f} s ({row['difference_pct']:+.4f} %), NLP build "
+              f"{row['nlp_build_s']:.2f} s + solve {row['nlp_solve_s']:.2f} s "
+              f"({row['nlp_status']})", flush=True)
+    for name in args.tracks:
+        track = hl.load_track(name, step=args.step)
+        for mode, soc in (("qualifying", args.soc_qualifying),
+                          ("sustaining", args.soc_sustaining)):
+            row = ers_comparison(car, track, mode, soc, dp=not args.no_dp)
+            rows["ers"].append(row)
+            dp = (f", DP {row['dp_s']:.4f} s in {row['dp_runtime_s']:.2f} s "
+                  f"({row['dp_minus_nlp_pct']:+.4f} %)") if "dp_s" in row else ", DP not available"
+            print(f"{name} {mode} (SoC {soc:g}) at {row['step_m']:g} m: NLP {row['nlp_s']:.4f} s "
+                  f"(build {row['nlp_build_s']:.2f} s + solve {row['nlp_solve_s']:.2f} s, "
+                  f"{row['nlp_status']}; deployed {row['nlp_deployed_mj']:.3f} MJ, harvested "
+                  f"{row['nlp_harvested_mj']:.3f} MJ at the wheels, ends at "
+                  f"{row['nlp_soc_end_mj']:.3f} MJ); kernel 'everywhere' "
+                  f"{row['everywhere_s']:.4f} s (ends at {row['everywhere_soc_end_mj']:.3f} MJ);"
+                  f" kernel replaying the NLP's power {row['replay_s']:.4f} s (ends at "
+                  f"{row['replay_soc_end_mj']:.3f} MJ){dp}", flush=True)
+    if args.json:
+        args.json.write_text(json.dumps(rows, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

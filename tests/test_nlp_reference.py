@@ -1,0 +1,127 @@
+"""The optimal-control reference of issue 13 (``benchmarks/nlp_reference.py``, CasADi and
+IPOPT) against hybridlap's kernel and its energy DP, on the simplified 2026 car
+``tests/data/f1-2026-nlp.toml`` and the built-in ``kers-oval``.
+
+CasADi is the optional extra ``hybridlap[nlp]``: these tests skip without it, unless
+``HYBRIDLAP_REQUIRE_CASADI=1`` (``.ci/run``) says it is required, where they fail. The
+DP comparison skips while ``hybridlap.optimisers.energy`` is not there.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import math
+import os
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import hybridlap as hl
+
+if os.environ.get("HYBRIDLAP_REQUIRE_CASADI", "0") == "1":
+    import casadi  # noqa: F401  (a failure, not a skip: see the module)
+else:
+    pytest.importorskip("casadi", reason="CasADi is the optional extra hybridlap[nlp]")
+
+MODULE = Path(__file__).resolve().parents[1] / "benchmarks" / "nlp_reference.py"
+TRACK = "kers-oval"
+STEP = 5.0                # [m] both solvers, in the ERS tests
+CHECK_STEP = 2.0          # [m] the check without ERS
+TOLERANCE = 1e-3          # 0.1 % of the lap (issue 13)
+SOC = {"qualifying": 1.0, "sustaining": 0.5}
+
+
+@pytest.fixture(scope="module")
+def nr():
+    spec = importlib.util.spec_from_file_location("nlp_reference", MODULE)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module          # its dataclass looks itself up there
+    spec.loader.exec_module(module)
+    return module
+
+
+@pytest.fixture(scope="module")
+def car(nr):
+    return nr.simplified_car()
+
+
+@pytest.fixture(scope="module")
+def track():
+    return hl.load_track(TRACK, step=STEP)
+
+
+@pytest.fixture(scope="module")
+def solutions(nr, car, track):
+    """The NLP's lap in each mode, solved once."""
+    return {mode: nr.solve_nlp(car, track, mode, soc_start=soc) for mode, soc in SOC.items()}
+
+
+def test_nlp_without_ers_is_the_kernels_lap(nr, car):
+    """The physics: without ERS the NLP's minimum-time lap is the kernel's to 0.1 %
+    (measured: -0.004 % at 2 m; on Catalunya and Spielberg +0.006 % at 1 m)."""
+    track = hl.load_track(TRACK, step=CHECK_STEP)
+    lap = nr.kernel_lap(car, track)
+    nlp = nr.solve_nlp(car, track, "none", guess=lap)
+    assert nlp.status == "Solve_Succeeded"
+    assert abs(nlp.lap_time / lap.lap_time - 1.0) <= TOLERANCE
+
+
+@pytest.mark.parametrize("mode", list(SOC))
+def test_nlp_keeps_the_2026_rules(nr, car, track, solutions, mode):
+    """Every segment of the NLP's lap within the rules as fia-2026 and mguk-2026 state
+    them (not as the NLP reads them from the kernel's records): the ERS-K's 350 kW DC,
+    x 0.97 to mechanical, the taper 1800 - 5 v kW below 340 km/h (6900 - 20 v to 345),
+    both through the MGU-K's spur gear (0.98) and the gearbox (0.93) at the wheels; the
+    store within its 4 MJ window; at most 8.5 MJ recharged at the store; and a
+    sustaining lap that ends where it started."""
+    nlp = solutions[mode]
+    assert nlp.status == "Solve_Succeeded"
+    ds = track.kernel_record.segment_length
+    v0, v1 = nlp.v[:-1], nlp.v[1:]
+    kmh = np.maximum(v0, v1) * 3.6
+    eta_t = 0.98 * 0.93
+    eta_all = eta_t * 0.96 * 0.985
+    taper_kw = np.where(kmh < 340.0, 1800.0 - 5.0 * kmh, np.maximum(6900.0 - 20.0 * kmh, 0.0))
+    wheel_limit = np.minimum(350.0, taper_kw) * 1e3 * 0.97 * eta_t
+    mean = 0.5 * (v0 + v1)
+    slack = 1e-6 * 350e3
+    assert np.all(nlp.deploy * mean <= wheel_limit + slack)
+    assert np.all(nlp.harvest * np.maximum(v0, v1) <= 350e3 * 0.97 / eta_t + slack)
+    assert nlp.energy.min() >= -1.0 and nlp.energy.max() <= 4e6 + 1.0
+    assert np.sum(nlp.harvest) * ds * eta_all <= 8.5e6 * (1.0 + 1e-9)
+    assert nlp.energy[0] == pytest.approx(4e6 * SOC[mode], abs=1e-3)
+    if mode == "sustaining":
+        assert nlp.energy[-1] == pytest.approx(nlp.energy[0], abs=1.0)
+    # the energy the lap used: what it deployed through the losses, less what it stored
+    # (the battery's I2R aside, which only adds to the draw)
+    used = np.sum(nlp.deploy) * ds / eta_all - np.sum(nlp.harvest) * ds * eta_all
+    assert used <= nlp.energy[0] - nlp.energy[-1] + 1.0
+
+
+@pytest.mark.parametrize("mode", list(SOC))
+def test_nlp_beats_the_simple_plan(nr, car, track, solutions, mode):
+    """The NLP is faster than hybridlap's simple plan (``everywhere``: full deployment
+    from the line until the store is empty, harvesting under braking), and the kernel
+    replaying the NLP's MGU-K power per segment is within 0.2 % of it in qualifying,
+    where the store's start and the window fix the energy (measured: +0.06 %)."""
+    nlp = solutions[mode]
+    simple = nr.kernel_lap(car, track, mode, plan="everywhere", soc_start=SOC[mode])
+    assert nlp.lap_time < simple.lap_time
+    if mode == "qualifying":
+        again = nr.replay(car, track, nlp, SOC[mode])
+        assert abs(again.lap_time / nlp.lap_time - 1.0) <= 2e-3
+
+
+@pytest.mark.parametrize("mode", list(SOC))
+def test_energy_dp_agrees_with_the_nlp(nr, car, track, solutions, mode):
+    """Issue 13's check: the energy DP and the NLP on the same simplified car and
+    track agree within 0.1 %, and the DP is not slower by more than that."""
+    pytest.importorskip("hybridlap.optimisers.energy",
+                        reason="the energy DP (hybridlap.optimisers.energy) is not there yet")
+    nlp = solutions[mode]
+    dp = nr.energy_dp(car, track, mode, SOC[mode])
+    assert math.isfinite(dp.lap_time)
+    assert dp.lap_time <= nlp.lap_time * (1.0 + TOLERANCE)
+    assert abs(dp.lap_time / nlp.lap_time - 1.0) <= TOLERANCE
