@@ -34,10 +34,16 @@ the kernel's own records (:func:`hybridlap.vehicle.pack.pack_car`,
   (E_N = E_0); ``none``: the lap without ERS (the physics check).
 
 Relaxations against the kernel (each can only make the NLP faster): engine braking on
-the overrun is not modelled (the throttle can hold a zero engine torque), and the
-kernel's rule-of-thumb plans (where the machine deploys or harvests) are replaced by
-free controls. The NLP is a local solution of a nonconvex problem: IPOPT's, from the
-kernel's lap as the starting guess.
+the overrun is not modelled (the throttle can hold a zero engine torque), and throttle,
+brake and MGU-K power are free in every segment, where the kernel and its plans have
+modes: full throttle with deployment or with a harvest of at most the engine's force
+(part-throttle harvesting, super-clipping), lift-and-coast (throttle closed, the
+machine harvesting all it may), and braking on the envelope. The NLP may also harvest
+more than the engine gives at part throttle without braking (a gentle regenerative
+deceleration before a braking point), which the kernel's modes cannot: the benchmark
+reports how much of its harvest it takes that way (``nlp_harvested_coasting_mj``). The
+NLP is a local solution of a nonconvex problem: IPOPT's, from the kernel's lap without
+ERS as the starting guess.
 
     python benchmarks/nlp_reference.py                    # Catalunya and Spielberg, 5 m
     python benchmarks/nlp_reference.py --step 1 --tracks Catalunya
@@ -81,7 +87,8 @@ class NLPResult:
 
     lap_time [s]; build_time and solve_time [s] (wall clock: the CasADi model and
     IPOPT); status IPOPT's return status; v (N+1) node speeds [m/s]; energy (N+1) stored
-    energy [J] (None without ERS); deploy, harvest (N) the MGU-K's wheel forces [N];
+    energy [J] (None without ERS); engine, brake (N) the engine's and the friction
+    brakes' forces at the wheels [N]; deploy, harvest (N) the MGU-K's wheel forces [N];
     power (N) its signed power at the wheels over the segment's mean speed [W].
     """
 
@@ -92,6 +99,8 @@ class NLPResult:
     status: str
     v: np.ndarray
     energy: np.ndarray | None = None
+    engine: np.ndarray | None = None
+    brake: np.ndarray | None = None
     deploy: np.ndarray | None = None
     harvest: np.ndarray | None = None
     power: np.ndarray | None = None
@@ -281,7 +290,8 @@ def solve_nlp(car: hl.Car, track: hl.Track, mode: str = "none", soc_start: float
     vs = xs[:n]
     vn = np.append(vs, vs[0])
     lap_time = float(np.sum(2.0 * ds / (vn[:-1] + vn[1:])))
-    out = NLPResult(mode, lap_time, t1 - t0, t2 - t1, status, vn)
+    out = NLPResult(mode, lap_time, t1 - t0, t2 - t1, status, vn, engine=xs[n:2 * n] * KN,
+                    brake=xs[2 * n:3 * n] * KN)
     gval = np.asarray(sol["g"]).ravel()
     lo, hi = np.concatenate(lbg), np.concatenate(ubg)
     out.extras["violation"] = np.maximum(np.maximum(lo - gval, gval - hi), 0.0)
@@ -446,12 +456,17 @@ def ers_comparison(car: hl.Car, track: hl.Track, mode: str, soc_start: float,
     nlp = solve_nlp(car, track, mode, soc_start=soc_start)
     again = replay(car, track, nlp, soc_start)
     ds = float(track.kernel_record.segment_length)
+    # harvesting more than the engine gives without braking: outside the kernel's modes
+    # (forces below 10 N count as none)
+    coasting = (nlp.harvest > nlp.engine + 10.0) & (nlp.brake <= 10.0)
     row = {"track": track.name, "step_m": ds, "mode": mode, "soc_start": soc_start,
            "nlp_s": nlp.lap_time, "nlp_build_s": nlp.build_time, "nlp_solve_s": nlp.solve_time,
            "nlp_status": nlp.status,
            "nlp_deployed_mj": float(np.sum(nlp.deploy) * ds / MJ),
            "nlp_harvested_mj": float(np.sum(nlp.harvest) * ds / MJ),
            "nlp_soc_end_mj": float(nlp.energy[-1] / MJ),
+           "nlp_harvested_coasting_mj": float(np.sum(nlp.harvest[coasting]) * ds / MJ),
+           "everywhere_runtime_s": simple.runtime,
            "everywhere_s": simple.lap_time,
            "everywhere_soc_end_mj": float(simple.kers.store_energy[-1] / MJ),
            "replay_s": again.lap_time,
@@ -473,13 +488,14 @@ def main(argv=None) -> int:
     parser.add_argument("--soc-qualifying", type=float, default=1.0)
     parser.add_argument("--soc-sustaining", type=float, default=0.5)
     parser.add_argument("--no-dp", action="store_true", help="leave the energy DP out")
+    parser.add_argument("--no-check", action="store_true", help="leave the check without ERS out")
     parser.add_argument("--json", type=Path, help="write the rows to this file")
     args = parser.parse_args(argv)
     import json
 
     car = simplified_car()
     rows = {"physics": [], "ers": []}
-    for name in args.tracks:
+    for name in [] if args.no_check else args.tracks:
         track = hl.load_track(name, step=args.check_step)
         row = physics_check(car, track)
         rows["physics"].append(row)
@@ -498,9 +514,11 @@ def main(argv=None) -> int:
             print(f"{name} {mode} (SoC {soc:g}) at {row['step_m']:g} m: NLP {row['nlp_s']:.4f} s "
                   f"(build {row['nlp_build_s']:.2f} s + solve {row['nlp_solve_s']:.2f} s, "
                   f"{row['nlp_status']}; deployed {row['nlp_deployed_mj']:.3f} MJ, harvested "
-                  f"{row['nlp_harvested_mj']:.3f} MJ at the wheels, ends at "
+                  f"{row['nlp_harvested_mj']:.3f} MJ at the wheels ("
+                  f"{row['nlp_harvested_coasting_mj']:.3f} MJ of it coasting), ends at "
                   f"{row['nlp_soc_end_mj']:.3f} MJ); kernel 'everywhere' "
-                  f"{row['everywhere_s']:.4f} s (ends at {row['everywhere_soc_end_mj']:.3f} MJ);"
+                  f"{row['everywhere_s']:.4f} s in {row['everywhere_runtime_s'] * 1e3:.1f} ms (ends at "
+                  f"{row['everywhere_soc_end_mj']:.3f} MJ);"
                   f" kernel replaying the NLP's power {row['replay_s']:.4f} s (ends at "
                   f"{row['replay_soc_end_mj']:.3f} MJ){dp}", flush=True)
     if args.json:

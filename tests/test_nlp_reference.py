@@ -1,6 +1,7 @@
 """The optimal-control reference of issue 13 (``benchmarks/nlp_reference.py``, CasADi and
 IPOPT) against hybridlap's kernel and its energy DP, on the simplified 2026 car
-``tests/data/f1-2026-nlp.toml`` and the built-in ``kers-oval``.
+``tests/data/f1-2026-nlp.toml``, on the built-in ``kers-oval`` and (the DP) on the
+Catalunya racing line too.
 
 CasADi is the optional extra ``hybridlap[nlp]``: these tests skip without it, unless
 ``HYBRIDLAP_REQUIRE_CASADI=1`` (``.ci/run``) says it is required, where they fail. The
@@ -19,6 +20,7 @@ import numpy as np
 import pytest
 
 import hybridlap as hl
+from helpers import DATABASE
 
 if os.environ.get("HYBRIDLAP_REQUIRE_CASADI", "0") == "1":
     import casadi  # noqa: F401  (a failure, not a skip: see the module)
@@ -53,9 +55,28 @@ def track():
 
 
 @pytest.fixture(scope="module")
-def solutions(nr, car, track):
-    """The NLP's lap in each mode, solved once."""
-    return {mode: nr.solve_nlp(car, track, mode, soc_start=soc) for mode, soc in SOC.items()}
+def solve(nr, car):
+    """The NLP's lap on a track (at :data:`STEP`) in a mode, each solved once."""
+    cache = {}
+
+    def get(track, mode):
+        key = (track.name, mode)
+        if key not in cache:
+            cache[key] = nr.solve_nlp(car, track, mode, soc_start=SOC[mode])
+        return cache[key]
+
+    return get
+
+
+@pytest.fixture(scope="module")
+def solutions(solve, track):
+    """The NLP's lap on :data:`TRACK` in each mode."""
+    return {mode: solve(track, mode) for mode in SOC}
+
+
+CATALUNYA = DATABASE / "racelines" / "Catalunya.csv"
+DP_TRACKS = [TRACK, pytest.param(CATALUNYA, marks=pytest.mark.skipif(
+    not CATALUNYA.is_file(), reason="racetrack-database folder absent"))]
 
 
 def test_nlp_without_ers_is_the_kernels_lap(nr, car):
@@ -114,13 +135,15 @@ def test_nlp_beats_the_simple_plan(nr, car, track, solutions, mode):
         assert abs(again.lap_time / nlp.lap_time - 1.0) <= 2e-3
 
 
+@pytest.mark.parametrize("where", DP_TRACKS)
 @pytest.mark.parametrize("mode", list(SOC))
-def test_energy_dp_agrees_with_the_nlp(nr, car, track, solutions, mode):
+def test_energy_dp_agrees_with_the_nlp(nr, car, solve, mode, where):
     """Issue 13's check: the energy DP and the NLP on the same simplified car and
-    track agree within 0.1 %, and the DP is not slower by more than that."""
+    track (both at 5 m) agree within 0.1 %, and the DP is not slower by more than that."""
     pytest.importorskip("hybridlap.optimisers.energy",
                         reason="the energy DP (hybridlap.optimisers.energy) is not there yet")
-    nlp = solutions[mode]
+    track = hl.load_track(where, step=STEP)
+    nlp = solve(track, mode)
     dp = nr.energy_dp(car, track, mode, SOC[mode])
     assert math.isfinite(dp.lap_time)
     assert dp.lap_time <= nlp.lap_time * (1.0 + TOLERANCE)
