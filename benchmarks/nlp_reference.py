@@ -41,7 +41,8 @@ modes: full throttle with deployment or with a harvest of at most the engine's f
 machine harvesting all it may), and braking on the envelope. The NLP may also harvest
 more than the engine gives at part throttle without braking (a gentle regenerative
 deceleration before a braking point), which the kernel's modes cannot: the benchmark
-reports how much of its harvest it takes that way (``nlp_harvested_coasting_mj``). The
+reports how much of its harvest it takes that way (``nlp_harvested_coasting_mj``) and the
+lap of the NLP without it (``harvest_from_engine``, :func:`solve_nlp`). The
 NLP is a local solution of a nonconvex problem: IPOPT's, from the kernel's lap without
 ERS as the starting guess.
 
@@ -187,8 +188,14 @@ def kernel_lap(car: hl.Car, track: hl.Track, mode: str = "none", plan="everywher
 
 
 def solve_nlp(car: hl.Car, track: hl.Track, mode: str = "none", soc_start: float = 1.0,
-              guess=None, print_level: int = 0, tol: float = 1e-9, max_iter: int = 3000) -> NLPResult:
+              guess=None, print_level: int = 0, tol: float = 1e-9, max_iter: int = 3000,
+              harvest_from_engine: bool = False) -> NLPResult:
     """Solve the fixed-path minimum-time lap (see the module's docstring).
+
+    ``harvest_from_engine``: the MGU-K harvests at most the engine's force plus the
+    friction brakes' (F_h ≤ F_engine + F_brake), which takes away the relaxation of a
+    regenerative deceleration at part throttle without braking (and makes a
+    lift-and-coast with harvest brake at twice the harvest, harder than the kernel's).
 
     ``mode``: ``none`` (no ERS), ``qualifying`` or ``sustaining``; ``soc_start`` [0-1]
     the store's state of charge at the line; ``guess`` a LapResult whose speeds start
@@ -273,6 +280,8 @@ def solve_nlp(car: hl.Car, track: hl.Track, mode: str = "none", soc_start: float
     _steady_cornering(add, rec, tr, v, lift, drag, mu_y, mu_t)
     if ers:
         _ers_constraints(add, rec, krec, e0, mode, v, v1, vm, fdep, fhar, energy, s_r, mu_b, ds)
+        if harvest_from_engine:
+            add(fhar - fe - fb, -np.inf, 0.0)
     time_lap = ca.sum1(2.0 * ds / (v + v1))
 
     x = ca.vertcat(*blocks)
@@ -471,6 +480,10 @@ def ers_comparison(car: hl.Car, track: hl.Track, mode: str, soc_start: float,
            "everywhere_soc_end_mj": float(simple.kers.store_energy[-1] / MJ),
            "replay_s": again.lap_time,
            "replay_soc_end_mj": float(again.kers.store_energy[-1] / MJ)}
+    tight = solve_nlp(car, track, mode, soc_start=soc_start, harvest_from_engine=True)
+    row.update({"nlp_harvest_from_engine_s": tight.lap_time,
+                "nlp_harvest_from_engine_solve_s": tight.solve_time,
+                "nlp_harvest_from_engine_status": tight.status})
     result = energy_dp(car, track, mode, soc_start) if dp else None
     if result is not None:
         row.update({"dp_s": result.lap_time, "dp_runtime_s": result.runtime,
@@ -520,7 +533,10 @@ def main(argv=None) -> int:
                   f"{row['everywhere_s']:.4f} s in {row['everywhere_runtime_s'] * 1e3:.1f} ms (ends at "
                   f"{row['everywhere_soc_end_mj']:.3f} MJ);"
                   f" kernel replaying the NLP's power {row['replay_s']:.4f} s (ends at "
-                  f"{row['replay_soc_end_mj']:.3f} MJ){dp}", flush=True)
+                  f"{row['replay_soc_end_mj']:.3f} MJ); NLP harvesting at most the engine's "
+                  f"and the brakes' force {row['nlp_harvest_from_engine_s']:.4f} s (solve "
+                  f"{row['nlp_harvest_from_engine_solve_s']:.2f} s, "
+                  f"{row['nlp_harvest_from_engine_status']}){dp}", flush=True)
     if args.json:
         args.json.write_text(json.dumps(rows, indent=1))
     return 0
