@@ -48,11 +48,15 @@ ERS as the starting guess.
 
     python benchmarks/nlp_reference.py                    # Catalunya and Spielberg, 5 m
     python benchmarks/nlp_reference.py --step 1 --tracks Catalunya
+    python benchmarks/nlp_reference.py --no-check --plans nlp-plans   # the NLP's plan CSVs
+    hybridlap lap --car tests/data/f1-2026-nlp.toml --track Catalunya --step 5 \
+        --plan nlp-plans/Catalunya-qualifying.csv                      # replayed
 """
 
 from __future__ import annotations
 
 import argparse
+import re
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -61,7 +65,7 @@ import numpy as np
 
 import hybridlap as hl
 from hybridlap.kers import load_kers, load_rules, pack_kers
-from hybridlap.kers.plan import power_plan
+from hybridlap.kers.plan import power_plan, write_plan_csv
 from hybridlap.solver.lap import kers_car, packed
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -192,121 +196,124 @@ def solve_nlp(car: hl.Car, track: hl.Track, mode: str = "none", soc_start: float
               harvest_from_engine: bool = False) -> NLPResult:
     """Solve the fixed-path minimum-time lap (see the module's docstring).
 
-    ``harvest_from_engine``: the MGU-K harvests at most the engine's force plus the
-    friction brakes' (F_h ≤ F_engine + F_brake), which takes away the relaxation of a
-    regenerative deceleration at part throttle without braking (and makes a
-    lift-and-coast with harvest brake at twice the harvest, harder than the kernel's).
-
     ``mode``: ``none`` (no ERS), ``qualifying`` or ``sustaining``; ``soc_start`` [0-1]
     the store's state of charge at the line; ``guess`` a LapResult whose speeds start
-    IPOPT (default the kernel's lap without ERS).
+    IPOPT (default the kernel's lap without ERS). ``harvest_from_engine``: the MGU-K
+    harvests at most the engine's force plus the friction brakes' (F_h ≤ F_engine +
+    F_brake), which takes away the relaxation of a regenerative deceleration at part
+    throttle without braking (and makes a lift-and-coast with harvest brake at twice the
+    harvest, harder than the kernel's lift).
     """
     import casadi as ca
 
     if mode not in MODES:
         raise ValueError(f"mode {mode!r}: must be one of {', '.join(MODES)}")
     t0 = time.perf_counter()
-    ers = mode != "none"
-    rec, krec, e0 = kernel_records(car, ers, soc_start)
-    tr = track.kernel_record
-    n = track.n_segments
-    ds = float(tr.segment_length)
-    m = rec.mass
-    meq = float(rec.equivalent_mass[0])
-    ratio = float(rec.total_ratios[0])
-    inv_r = rec.inverse_wheel_radius
-    eta_d = rec.driveline_efficiency
-    wf = rec.front_weight
-    af = rec.aero_front
-    beta = rec.brake_front
-    b_gain = float(rec.transfer_gain[0])
-    mu_y = rec.mu_lateral
-    mu_b = rec.mu_braking
-    mu_t = rec.traction_to_lateral * mu_y[1]
+    rec, krec, e0 = kernel_records(car, mode != "none", soc_start)
+    x, time_lap, g, lbg, ubg, sizes = _programme(rec, krec, track, mode, harvest_from_engine)
+    opts = {"ipopt.print_level": print_level, "print_time": False, "ipopt.tol": tol,
+            "ipopt.max_iter": max_iter, "ipopt.mu_strategy": "adaptive",
+            "ipopt.linear_solver": "mumps"}
+    solver = ca.nlpsol("lap", "ipopt", {"x": x, "f": time_lap, "g": g}, opts)
+    lbx, ubx, x0 = _bounds_and_guess(car, track, rec, krec, e0, mode, track.n_segments, guess)
+    t1 = time.perf_counter()
+    sol = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+    t2 = time.perf_counter()
+    out = _result(mode, track, np.asarray(sol["x"]).ravel(), t1 - t0, t2 - t1,
+                  solver.stats()["return_status"])
+    gval = np.asarray(sol["g"]).ravel()
+    out.extras["violation"] = np.maximum(np.maximum(lbg - gval, gval - ubg), 0.0)
+    out.extras["blocks"] = np.repeat(np.arange(len(sizes)), sizes)
+    return out
+
+
+def _programme(rec, krec, track, mode, harvest_from_engine):
+    """The NLP of :func:`solve_nlp`: its variables x (v [m/s]; engine, brake, front and
+    rear room [kN]; with ERS deployment and harvest [kN] and the stored energy [MJ]),
+    the lap time, the constraints g with their bounds and the sizes of g's blocks."""
+    import casadi as ca
+
     if np.any(rec.load_sensitivity != 0.0) or rec.total_ratios.size != 1 or not rec.brake_by_wire:
         raise ValueError("the NLP models a car with one gear, brake-by-wire and no tyre load "
                          "sensitivity (tests/data/f1-2026-nlp.toml)")
-
+    ers = mode != "none"
+    tr = track.kernel_record
+    n = track.n_segments
+    ds = float(tr.segment_length)
+    ratio = float(rec.total_ratios[0])
+    inv_r = rec.inverse_wheel_radius
     lift = _table("lift", rec.aero_origin, rec.aero_inverse_step, rec.lift_area).map(n)
     drag = _table("drag", rec.aero_origin, rec.aero_inverse_step, rec.drag_area).map(n)
     # the full-load torque in pieces at its concave kinks (4,000 and 10,500 rpm: where
     # the fuel energy flow limit's slope changes)
     torque = _min_table("torque", rec.engine_origin, rec.engine_inverse_step,
                         rec.full_load_torque, n)
-
-    # decision variables, scaled: v [m/s], forces [kN], energy [MJ]
-    v = ca.MX.sym("v", n)
-    fe = ca.MX.sym("fe", n)       # engine
-    fb = ca.MX.sym("fb", n)       # friction brakes
-    sf = ca.MX.sym("sf", n)       # front and rear longitudinal room per mu
-    sr = ca.MX.sym("sr", n)
+    v, fe, fb, sf, sr = (ca.MX.sym(name, n) for name in ("v", "fe", "fb", "sf", "sr"))
     blocks = [v, fe, fb, sf, sr]
     v1 = ca.vertcat(v[1:], v[0])              # periodic: node N is node 0
     vm = 0.5 * (v + v1)
-    fy, nb, fz, resist = _segment_forces(rec, tr, vm, lift, drag, 0)
     fx = KN * (fe - fb)
     if ers:
-        fdep = ca.MX.sym("fdep", n)
-        fhar = ca.MX.sym("fhar", n)
-        energy = ca.MX.sym("E", n + 1)
+        fdep, fhar, energy = ca.MX.sym("fdep", n), ca.MX.sym("fhar", n), ca.MX.sym("E", n + 1)
         blocks += [fdep, fhar, energy]
         fx = fx + KN * (fdep - fhar)
-    net = fx - resist
-    nf = wf * nb + af * fz - b_gain * net
-    nr = (1.0 - wf) * nb + (1.0 - af) * fz + b_gain * net
-    cf = wf * fy / mu_y[0]
-    cr = (1.0 - wf) * fy / mu_y[1]
-    s_f, s_r = KN * sf, KN * sr
     g, lbg, ubg = [], [], []
 
-    names = []
-
     def add(expr, lo, hi):
-        names.append((expr.shape[0], len(names)))
         g.append(expr)
         lbg.append(np.full(expr.shape[0], lo))
         ubg.append(np.full(expr.shape[0], hi))
 
-    add((meq * (v1 * v1 - v * v) / (2.0 * ds) - net) / KN, 0.0, 0.0)
+    resist = _tyre_constraints(add, rec, tr, vm, fx, KN * sf, KN * sr, lift, drag)
+    add((float(rec.equivalent_mass[0]) * (v1 * v1 - v * v) / (2.0 * ds) - (fx - resist)) / KN,
+        0.0, 0.0)
     for piece in torque:
-        add(fe - piece(vm * ratio * inv_r) * ratio * eta_d * inv_r / KN, -np.inf, 0.0)
+        add(fe - piece(vm * ratio * inv_r) * ratio * rec.driveline_efficiency * inv_r / KN,
+            -np.inf, 0.0)
+    _steady_cornering(add, rec, tr, v, lift, drag)
+    if ers:
+        _ers_constraints(add, rec, krec, mode, (v, v1, vm), (fdep, fhar, energy), KN * sr, ds)
+        if harvest_from_engine:
+            add(fhar - fe - fb, -np.inf, 0.0)
+    time_lap = ca.sum1(2.0 * ds / (v + v1))
+    return (ca.vertcat(*blocks), time_lap, ca.vertcat(*g), np.concatenate(lbg),
+            np.concatenate(ubg), [len(b) for b in lbg])
+
+
+def _tyre_constraints(add, rec, tr, vm, fx, s_f, s_r, lift, drag):
+    """Each axle's friction ellipse at the segment's mid speed ``vm`` with the tyre force
+    ``fx`` [N] and the axles' room per mu ``s_f``, ``s_r`` [N] (:func:`solve_nlp`);
+    returns the resistance [N]."""
+    wf, af, beta = rec.front_weight, rec.aero_front, rec.brake_front
+    mu_y, mu_b = rec.mu_lateral, rec.mu_braking
+    mu_t = rec.traction_to_lateral * mu_y[1]
+    fy, nb, fz, resist = _segment_forces(rec, tr, vm, lift, drag, 0)
+    net = fx - resist
+    b_gain = float(rec.transfer_gain[0])
+    nf = wf * nb + af * fz - b_gain * net
+    nr = (1.0 - wf) * nb + (1.0 - af) * fz + b_gain * net
+    cf = wf * fy / mu_y[0]
+    cr = (1.0 - wf) * fy / mu_y[1]
     add((s_f * s_f + cf * cf - nf * nf) / (KN * KN * 100.0), -np.inf, 0.0)
     add((s_r * s_r + cr * cr - nr * nr) / (KN * KN * 100.0), -np.inf, 0.0)
     add((s_f - nf) / KN, -np.inf, 0.0)
     add((s_r - nr) / KN, -np.inf, 0.0)
-    add((fx - mu_t * s_r) / KN, -np.inf, 0.0)
-    add((-fx - mu_b[0] * s_f / beta) / KN, -np.inf, 0.0)
+    add((fx - mu_t * s_r) / KN, -np.inf, 0.0)                        # traction: the rear
+    add((-fx - mu_b[0] * s_f / beta) / KN, -np.inf, 0.0)             # braking at the balance
     add((-fx - mu_b[1] * s_r / (1.0 - beta)) / KN, -np.inf, 0.0)
-    _steady_cornering(add, rec, tr, v, lift, drag, mu_y, mu_t)
-    if ers:
-        _ers_constraints(add, rec, krec, e0, mode, v, v1, vm, fdep, fhar, energy, s_r, mu_b, ds)
-        if harvest_from_engine:
-            add(fhar - fe - fb, -np.inf, 0.0)
-    time_lap = ca.sum1(2.0 * ds / (v + v1))
+    return resist
 
-    x = ca.vertcat(*blocks)
-    nlp = {"x": x, "f": time_lap, "g": ca.vertcat(*g)}
-    opts = {"ipopt.print_level": print_level, "print_time": False, "ipopt.tol": tol,
-            "ipopt.max_iter": max_iter, "ipopt.mu_strategy": "adaptive",
-            "ipopt.linear_solver": "mumps"}
-    solver = ca.nlpsol("lap", "ipopt", nlp, opts)
-    lbx, ubx, x0 = _bounds_and_guess(car, track, rec, krec, e0, mode, n, guess)
-    t1 = time.perf_counter()
-    sol = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=np.concatenate(lbg), ubg=np.concatenate(ubg))
-    t2 = time.perf_counter()
-    status = solver.stats()["return_status"]
-    xs = np.asarray(sol["x"]).ravel()
-    vs = xs[:n]
-    vn = np.append(vs, vs[0])
+
+def _result(mode, track, xs, build_time, solve_time, status) -> NLPResult:
+    """The :class:`NLPResult` of the NLP's solution ``xs`` (:func:`_programme`'s x)."""
+    n = track.n_segments
+    ds = float(track.kernel_record.segment_length)
+    vn = np.append(xs[:n], xs[0])
     lap_time = float(np.sum(2.0 * ds / (vn[:-1] + vn[1:])))
-    out = NLPResult(mode, lap_time, t1 - t0, t2 - t1, status, vn, engine=xs[n:2 * n] * KN,
-                    brake=xs[2 * n:3 * n] * KN)
-    gval = np.asarray(sol["g"]).ravel()
-    lo, hi = np.concatenate(lbg), np.concatenate(ubg)
-    out.extras["violation"] = np.maximum(np.maximum(lo - gval, gval - hi), 0.0)
-    out.extras["blocks"] = np.repeat(np.arange(len(names)), [k for k, _ in names])
+    out = NLPResult(mode, lap_time, build_time, solve_time, status, vn,
+                    engine=xs[n:2 * n] * KN, brake=xs[2 * n:3 * n] * KN)
     out.extras["x"] = xs
-    if ers:
+    if mode != "none":
         k = 5 * n
         out.deploy = xs[k:k + n] * KN
         out.harvest = xs[k + n:k + 2 * n] * KN
@@ -333,7 +340,7 @@ def _segment_forces(rec, tr, speed, lift, drag, shift):
     return fy, nb, fz, resist
 
 
-def _steady_cornering(add, rec, tr, v, lift, drag, mu_y, mu_t):
+def _steady_cornering(add, rec, tr, v, lift, drag):
     """The kernel's cornering limit on the node speeds (:mod:`hybridlap.solver.cornering`):
     at each node, on both segments it joins, each axle holds its share of the lateral
     force at zero longitudinal acceleration, and the driven rear does so while it pushes
@@ -342,6 +349,8 @@ def _steady_cornering(add, rec, tr, v, lift, drag, mu_y, mu_t):
     if np.any(np.asarray(tr.along_gravity) < 0.0):
         raise ValueError("the NLP's cornering limit assumes no downhill segment")
     wf, af = rec.front_weight, rec.aero_front
+    mu_y = rec.mu_lateral
+    mu_t = rec.traction_to_lateral * mu_y[1]
     for shift in (0, 1):
         fy, nb, fz, resist = _segment_forces(rec, tr, v, lift, drag, shift)
         nf0 = wf * nb + af * fz
@@ -353,10 +362,15 @@ def _steady_cornering(add, rec, tr, v, lift, drag, mu_y, mu_t):
         add((rt * rt + cr * cr - nr0 * nr0) / (KN * KN * 100.0), -np.inf, 0.0)
 
 
-def _ers_constraints(add, rec, krec, e0, mode, v, v1, vm, fdep, fhar, energy, s_r, mu_b, ds):
-    """The MGU-K's and the store's constraints (:func:`solve_nlp`)."""
+def _ers_constraints(add, rec, krec, mode, speeds, controls, s_r, ds):
+    """The MGU-K's and the store's constraints (:func:`solve_nlp`): ``speeds`` (v_i,
+    v_{i+1}, v_m) [m/s], ``controls`` (deployment, harvest [kN], stored energy [MJ]),
+    ``s_r`` the rear axle's room per mu [N]."""
     import casadi as ca
 
+    v, v1, vm = speeds
+    fdep, fhar, energy = controls
+    mu_b = rec.mu_braking
     rules = krec.rules
     n = v.shape[0]
     inv_r = rec.inverse_wheel_radius
@@ -367,12 +381,10 @@ def _ers_constraints(add, rec, krec, e0, mode, v, v1, vm, fdep, fhar, energy, s_
         raise ValueError("the NLP models a machine of constant efficiency")
     per_torque = krec.speed_ratio * ratio * inv_r
     p_machine = krec.max_power
-    p_rule = rules.power_limit if not rules.power_at_motor else None
     f_d, f_h = KN * fdep, KN * fhar
     # deployment: the machine's torque (and its power at the clutch's launch speed below
     # it), its rated power at the entry and exit speeds, the rule power and the taper
     # over the mean speed
-    launch = rec.launch_speed / (ratio * inv_r)                      # road speed [m/s]
     torque_cap = min(krec.max_torque, p_machine / (rec.launch_speed * krec.speed_ratio))
     p_rule_d = rules.power_limit * eta_t if rules.power_at_motor else rules.power_limit
     p_rule_h = rules.power_limit / eta_t if rules.power_at_motor else rules.power_limit
@@ -407,7 +419,6 @@ def _ers_constraints(add, rec, krec, e0, mode, v, v1, vm, fdep, fhar, energy, s_
     add(recovered / rules.recovery_limit, -np.inf, 1.0)
     if mode == "sustaining":
         add(energy[n] - energy[0], 0.0, 0.0)
-    del p_rule
 
 
 def _bounds_and_guess(car, track, rec, krec, e0, mode, n, guess):
@@ -457,13 +468,20 @@ def physics_check(car: hl.Car, track: hl.Track) -> dict:
 
 
 def ers_comparison(car: hl.Car, track: hl.Track, mode: str, soc_start: float,
-                   dp: bool = True) -> dict:
+                   dp: bool = True, plans: Path | None = None) -> dict:
     """One mode with the ERS-K: the NLP, hybridlap's simple plan ``everywhere`` (full
     deployment from the line until the store is empty, harvesting under braking), the
-    kernel replaying the NLP's MGU-K power (:func:`replay`) and, when there, the DP."""
+    kernel replaying the NLP's MGU-K power (:func:`replay`) and, when there, the DP.
+    With ``plans`` (a folder), the NLP's power is written there as a plan CSV,
+    ``TRACK-MODE.csv`` (the track's name, its spaces and signs as hyphens), that
+    ``hybridlap lap --plan`` replays."""
     simple = kernel_lap(car, track, mode, plan="everywhere", soc_start=soc_start)
     nlp = solve_nlp(car, track, mode, soc_start=soc_start)
     again = replay(car, track, nlp, soc_start)
+    if plans is not None:
+        plans.mkdir(parents=True, exist_ok=True)
+        write_plan_csv(power_plan(nlp.power, "NLP reference"), track.distance,
+                       plans / f"{re.sub(r'[^A-Za-z0-9]+', '-', track.name)}-{mode}.csv")
     ds = float(track.kernel_record.segment_length)
     # harvesting more than the engine gives without braking: outside the kernel's modes
     # (forces below 10 N count as none)
@@ -503,6 +521,9 @@ def main(argv=None) -> int:
     parser.add_argument("--no-dp", action="store_true", help="leave the energy DP out")
     parser.add_argument("--no-check", action="store_true", help="leave the check without ERS out")
     parser.add_argument("--json", type=Path, help="write the rows to this file")
+    parser.add_argument("--plans", type=Path, metavar="DIR",
+                        help="write the NLP's MGU-K power as plan CSVs (for hybridlap lap "
+                             "--plan) to this folder")
     args = parser.parse_args(argv)
     import json
 
@@ -520,18 +541,20 @@ def main(argv=None) -> int:
         track = hl.load_track(name, step=args.step)
         for mode, soc in (("qualifying", args.soc_qualifying),
                           ("sustaining", args.soc_sustaining)):
-            row = ers_comparison(car, track, mode, soc, dp=not args.no_dp)
+            row = ers_comparison(car, track, mode, soc, dp=not args.no_dp, plans=args.plans)
             rows["ers"].append(row)
-            dp = (f", DP {row['dp_s']:.4f} s in {row['dp_runtime_s']:.2f} s "
-                  f"({row['dp_minus_nlp_pct']:+.4f} %)") if "dp_s" in row else ", DP not available"
+            dp = ", DP not available"
+            if "dp_s" in row:
+                dp = (f", DP {row['dp_s']:.4f} s in {row['dp_runtime_s']:.2f} s "
+                      f"({row['dp_minus_nlp_pct']:+.4f} %)")
             print(f"{name} {mode} (SoC {soc:g}) at {row['step_m']:g} m: NLP {row['nlp_s']:.4f} s "
                   f"(build {row['nlp_build_s']:.2f} s + solve {row['nlp_solve_s']:.2f} s, "
                   f"{row['nlp_status']}; deployed {row['nlp_deployed_mj']:.3f} MJ, harvested "
                   f"{row['nlp_harvested_mj']:.3f} MJ at the wheels ("
                   f"{row['nlp_harvested_coasting_mj']:.3f} MJ of it coasting), ends at "
                   f"{row['nlp_soc_end_mj']:.3f} MJ); kernel 'everywhere' "
-                  f"{row['everywhere_s']:.4f} s in {row['everywhere_runtime_s'] * 1e3:.1f} ms (ends at "
-                  f"{row['everywhere_soc_end_mj']:.3f} MJ);"
+                  f"{row['everywhere_s']:.4f} s in {row['everywhere_runtime_s'] * 1e3:.1f} ms "
+                  f"(ends at {row['everywhere_soc_end_mj']:.3f} MJ);"
                   f" kernel replaying the NLP's power {row['replay_s']:.4f} s (ends at "
                   f"{row['replay_soc_end_mj']:.3f} MJ); NLP harvesting at most the engine's "
                   f"and the brakes' force {row['nlp_harvest_from_engine_s']:.4f} s (solve "
