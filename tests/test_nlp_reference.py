@@ -79,6 +79,30 @@ DP_TRACKS = [TRACK, pytest.param(CATALUNYA, marks=pytest.mark.skipif(
     not CATALUNYA.is_file(), reason="racetrack-database folder absent"))]
 
 
+def _differences(a, b, path=""):
+    """The dotted keys where two nested dicts differ."""
+    if isinstance(a, dict) and isinstance(b, dict):
+        return [d for k in sorted(set(a) | set(b))
+                for d in _differences(a.get(k), b.get(k), f"{path}.{k}" if path else k)]
+    return [] if a == b else [path]
+
+
+def test_simplified_car_is_f1_2026_with_the_stated_changes(car):
+    """The NLP's car is f1-2026 but for what its file says, and its one gear reaches the
+    rev limit at 345 km/h: 15,000 rpm x 2 pi / 60 x 0.350 m / 5.73696 = 95.833 m/s."""
+    changed = _differences(hl.load_car("f1-2026").model_dump(), car.model_dump())
+    assert sorted(changed) == sorted([
+        "name", "description", "engine.launch_rpm", "gearbox.ratios", "gearbox.shift_time_s",
+        "tyre.load_sensitivity", "aero.straight_mode.front_balance",
+        "aero.straight_mode.lift_area_m2", "aero.straight_mode.drag_area_m2",
+        "aero.straight_mode.switch_time_s"])
+    assert car.aero.straight_mode.lift_area_m2 == car.aero.lift_area_m2
+    assert car.aero.straight_mode.drag_area_m2 == car.aero.drag_area_m2
+    assert car.top_speed_at_rev_limit() == pytest.approx(
+        15000.0 * 2.0 * math.pi / 60.0 * 0.350 / (1.91232 * 3.0))
+    assert car.top_speed_at_rev_limit() * 3.6 == pytest.approx(345.0, abs=0.01)
+
+
 def test_nlp_without_ers_is_the_kernels_lap(nr, car):
     """The physics: without ERS the NLP's minimum-time lap is the kernel's to 0.1 %
     (measured: -0.004 % at 2 m; on Catalunya and Spielberg +0.006 % at 1 m)."""
