@@ -167,8 +167,8 @@ def test_energy_dp_agrees_with_the_nlp(nr, car, solve, mode, where):
     pytest.importorskip("hybridlap.optimisers.energy",
                         reason="the energy DP (hybridlap.optimisers.energy) is not there yet")
     track = hl.load_track(where, step=STEP)
-    nlp = solve(track, mode)
-    dp = nr.energy_dp(car, track, mode, SOC[mode])
-    assert math.isfinite(dp.lap_time)
-    assert dp.lap_time <= nlp.lap_time * (1.0 + TOLERANCE)
-    assert abs(dp.lap_time / nlp.lap_time - 1.0) <= TOLERANCE
+    nlp_s = solve(track, mode).lap_time
+    dp_s = nr.energy_dp(car, track, mode, SOC[mode]).lap_time
+    assert math.isfinite(dp_s)
+    assert dp_s <= nlp_s * (1.0 + TOLERANCE)
+    assert abs(dp_s / nlp_s - 1.0) <= TOLERANCE
