@@ -21,8 +21,16 @@ the kernel's own records (:func:`hybridlap.vehicle.pack.pack_car`,
   only (F_x ≤ mu_t S_r); brake-by-wire braking at the balance beta on both axles
   (−F_x ≤ mu_b S_f / beta and ≤ mu_b S_r / (1 − beta)), the MGU-K's braking
   harvest within the rear's room;
+* the kernel's cornering limit on the node speeds (its steady speed of each segment,
+  :mod:`hybridlap.solver.cornering`): at each node, on both segments it joins, each
+  axle holds its share of the lateral force at zero longitudinal acceleration, the
+  driven rear while it pushes against the resistances (without it the NLP is 0.1-0.3 %
+  faster at 5 m: it carries more speed through fast corners than the kernel's
+  steady-state caps allow);
 * the engine's full-load force from the kernel's torque table at the engine speed of
-  v_m; throttle and friction brake free between 0 and their limits;
+  v_m; throttle and friction brake free between 0 and their limits (the torque table
+  and the taper, linear between their points as in the kernel, are split at their
+  concave kinks into pieces, one constraint each, so that IPOPT converges);
 * the MGU-K (at the wheels, signed as deployment F_d ≥ 0 and harvest F_h ≥ 0): its
   torque, its rated power at the segment's entry and exit speeds, its power at the
   clutch's launch speed below it (as the kernel's machine limit), the rule power
@@ -46,7 +54,8 @@ lap of the NLP without it (``harvest_from_engine``, :func:`solve_nlp`). The
 NLP is a local solution of a nonconvex problem: IPOPT's, from the kernel's lap without
 ERS as the starting guess.
 
-    python benchmarks/nlp_reference.py                    # Catalunya and Spielberg, 5 m
+    python benchmarks/nlp_reference.py     # Catalunya and Spielberg: without ERS at 1 m,
+                                           # with it at 5 m
     python benchmarks/nlp_reference.py --step 1 --tracks Catalunya
     python benchmarks/nlp_reference.py --no-check --plans nlp-plans   # the NLP's plan CSVs
     hybridlap lap --car tests/data/f1-2026-nlp.toml --track Catalunya --step 5 \
