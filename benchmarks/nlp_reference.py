@@ -24,9 +24,9 @@ the kernel's own records (:func:`hybridlap.vehicle.pack.pack_car`,
 * the kernel's cornering limit on the node speeds (its steady speed of each segment,
   :mod:`hybridlap.solver.cornering`): at each node, on both segments it joins, each
   axle holds its share of the lateral force at zero longitudinal acceleration, the
-  driven rear while it pushes against the resistances (without it the NLP is 0.1-0.3 %
-  faster at 5 m: it carries more speed through fast corners than the kernel's
-  steady-state caps allow);
+  driven rear while it pushes against the resistances (without it the NLP was 0.17 %
+  faster on Catalunya at 1 m: it carried more speed through fast corners, coasting,
+  than the kernel's steady-state caps allow);
 * the engine's full-load force from the kernel's torque table at the engine speed of
   v_m; throttle and friction brake free between 0 and their limits (the torque table
   and the taper, linear between their points as in the kernel, are split at their
