@@ -284,7 +284,7 @@ def _energy_lto(args: argparse.Namespace) -> int:
     # the exact start, so that the plan replays to the same lap (hybridlap lap --plan)
     summary["initial_soc"] = float(result.soc_start)
     summary["replay"] = (f"hybridlap lap --car {args.car} --track {args.track} --step "
-                         f"{track.step!r} --kers {result.problem.lto.layout.name} --rules "
+                         f"{args.step!r} --kers {result.problem.lto.layout.name} --rules "
                          f"{result.problem.lto.rule_set.name} --plan plan.csv --initial-soc "
                          f"{float(result.soc_start)!r}")
     summary["output_dir"] = str(target.absolute())
