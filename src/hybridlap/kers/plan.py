@@ -63,6 +63,10 @@ class DeploymentPlan:
         Deploy nothing where the engine alone already saturates the rear tyres
         (except to fill an upshift's torque cut): the exact LTO's within-zone
         choice, so that its plan replays its lap.
+    harvest_spare : bool
+        With ``skip_saturated``: on those segments the machine harvests, instead, the
+        engine's force that the tyres do not take (part-throttle harvesting, the drive
+        uncut): the energy optimiser's choice (:mod:`hybridlap.optimisers.energy`).
     line_split : tuple of int
         ``(before, after)``: the budgets of a chosen zone over the start line, its part
         before the line and its part after, when the zone's energy is still all on
