@@ -157,8 +157,7 @@ def _steps():
 
     def energy():
         car26 = hl.load_car("f1-2026")
-        track26 = hl.load_track("two-straights", step=5.0)
-        EnergyProblem(car26, track26, mode="sustaining", unit=400e3, state_unit=400e3,
+        EnergyProblem(car26, track, mode="sustaining", unit=400e3, state_unit=400e3,
                       clip_points=1, lift_points=1).solve()
 
     def stint():

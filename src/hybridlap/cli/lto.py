@@ -24,8 +24,7 @@ DEFAULT_LTO_OUT = Path("hybridlap-out") / "lto"
 
 LTO_FILES = ("lto_channels.csv", "zones.csv", "heuristics.csv", "summary.json", "plan.txt",
              "lto.png", "report.html")
-ENERGY_FILES = ("energy_channels.csv", "zones.csv", "baselines.csv", "summary.json", "plan.csv",
-                "energy.png")
+ENERGY_FILES = ("energy_channels.csv", "zones.csv", "summary.json", "plan.csv", "energy.png")
 """What ``hybridlap lto --mode`` writes."""
 
 
